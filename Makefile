@@ -1,9 +1,11 @@
 # Two commands matter: `make train` (set up, then train MAPLE on Lift with the default preset)
-# and `make test` (set up, then lint and run the test suite). Both create .venv on first use.
+# and `make test` (set up with the ray extra too, then lint and run the test suite, whose Ray backend
+# tests need it). Both create .venv on first use; `make test` adds ray to an existing one.
 PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+RAY_STAMP := $(VENV)/.installed-ray
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 
@@ -15,6 +17,11 @@ $(STAMP): pyproject.toml constraints.txt
 	$(BIN)/pip install -q -c constraints.txt -e '.[dev]'
 	touch $(STAMP)
 
+# After $(STAMP): a changed pyproject.toml/constraints.txt reinstalls the base, then this again.
+$(RAY_STAMP): $(STAMP)
+	$(BIN)/pip install -q -c constraints.txt -e '.[dev,ray]'
+	touch $(RAY_STAMP)
+
 venv: $(STAMP)
 
 train: $(STAMP)
@@ -24,7 +31,7 @@ lint: $(STAMP)
 	$(BIN)/ruff check src tests
 	$(BIN)/ruff format --check src tests
 
-test: lint
+test: $(RAY_STAMP) lint
 	$(BIN)/python -m pytest
 
 format: $(STAMP)

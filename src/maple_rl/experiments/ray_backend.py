@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from maple_rl.experiments.manifest import RunEntry, read_manifest, set_state
@@ -17,11 +18,16 @@ def run_with_ray(runs: list[RunEntry], sweep_dir: Path, preset: str, run_fn: Run
     if not runs:
         return
     by_name = {run.name: run for run in runs}
+    # Tune starts each trial inside its own trial directory; relative paths in the overrides
+    # (e.g. prior.file=priors/stack.yaml) mean the sweep command's directory, as with the local backend.
+    cwd = os.getcwd()
 
     def trial(config: dict) -> None:
+        os.chdir(cwd)
         # The trial records its own state in the manifest (file-locked), as local workers do.
         state = execute_run(sweep_dir, by_name[config["run"]], preset, run_fn)
-        tune.report({"done": state == "done"})
+        # Not "done": Tune reserves that key (true stops the trial), so it would not keep the outcome.
+        tune.report({"run_state": state})
 
     tuner = tune.Tuner(
         tune.with_resources(trial, {"cpu": 1}),
