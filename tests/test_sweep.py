@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
+import sys
 from pathlib import Path
 
 import pytest
@@ -161,8 +161,8 @@ def test_more_workers_than_cpus_is_refused(tmp_path):
         run_sweep(spec, tmp_path, workers=len(os.sched_getaffinity(0)) + 1, run_fn=record_affinity)
 
 
-@pytest.mark.skipif(importlib.util.find_spec("ray") is not None, reason="ray is installed")
-def test_ray_backend_without_ray_says_how_to_install_it(tmp_path):
+def test_ray_backend_without_ray_says_how_to_install_it(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # a None entry makes `import ray` fail, as if absent
     spec = SweepSpec(tasks=["lift"], seeds=1, preset="smoke")
     with pytest.raises(ValueError, match=r"pip install maple-rl\[ray\]"):
         run_sweep(spec, tmp_path, backend="ray", run_fn=record_affinity)
