@@ -12,7 +12,12 @@ import pytest
 
 from maple_rl.cli.main import main
 from maple_rl.experiments.report import build_report, parse_epochs, select_epochs
-from maple_rl.experiments.sequences import compositionality_score, mean_edit_distance, sketch_similarity
+from maple_rl.experiments.sequences import (
+    compositionality_score,
+    mean_edit_distance,
+    sketch_similarity,
+    task_sketch,
+)
 from maple_rl.experiments.stats import bootstrap_ci, iqm, mean_std
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -136,6 +141,15 @@ def test_compositionality_score_and_edit_distance():
     three = [grasp_reach, grasp_reach, ["grasp", "reach"]]
     assert compositionality_score(three) == pytest.approx((1 + 2 / 3 + 2 / 3) / 3)
     assert mean_edit_distance([grasp_reach, ["push", "grasp", "reach", "release"]], grasp_reach) == 0.5
+
+
+def test_task_sketch_ends_where_the_task_was_first_solved():
+    held = {"primitives": ["grasp", "reach", "atomic", "atomic", "reach"], "success": True, "solved_at": 2}
+    assert task_sketch(held) == ["grasp", "reach"]  # holding the lifted cube is not part of the sketch
+    failed = {"primitives": ["grasp", "atomic"], "success": False, "solved_at": None}
+    assert task_sketch(failed) == ["grasp", "atomic"]
+    assert task_sketch({"primitives": ["push"], "success": True}) == ["push"]  # files from before solved_at
+    assert compositionality_score([task_sketch(held)] * 2) == 1.0
 
 
 def test_epoch_selection():

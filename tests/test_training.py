@@ -115,7 +115,11 @@ def test_run_directory_has_the_documented_format(tmp_path):
     assert rows[0]["prior/shaping_mean"] == ""  # no prior configured
     evaluation = json.loads((run_dir / "eval" / "epoch_00002.json").read_text())
     assert evaluation["epoch"] == 2 and len(evaluation["episodes"]) == int(rows[2]["eval/episodes"])
-    assert set(evaluation["episodes"][0]) == {"primitives", "success", "return", "stage_success"}
+    assert set(evaluation["episodes"][0]) == {"primitives", "success", "solved_at", "return", "stage_success"}
+    for episode in evaluation["episodes"]:  # solved_at: the primitive count at the first success
+        solved_at = episode["solved_at"]
+        assert (solved_at is not None) == episode["success"]
+        assert solved_at is None or 1 <= solved_at <= len(episode["primitives"])
     assert {p.name for p in (run_dir / "checkpoints").iterdir()} == {
         "latest.pt",
         "epoch_00000.pt",

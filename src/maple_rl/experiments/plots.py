@@ -39,6 +39,7 @@ class SequenceChart:
     epoch: int
     rows: list[list[str]]
     success: list[bool]
+    solved_at: list[int | None]  # primitives executed when the task first succeeded, per episode
 
 
 def learning_curve(group: RunGroup, column: str, label: str, scale: float = 1.0) -> LearningCurve:
@@ -96,11 +97,13 @@ def primitive_colors(names: Sequence[str]) -> dict[str, tuple]:
 def sequence_chart(title: str, epoch: int, episodes: list[dict]) -> SequenceChart:
     """The chart's data from one epoch's evaluation episodes (`eval/epoch_NNNNN.json`)."""
     rows = [list(episode["primitives"]) for episode in episodes]
-    return SequenceChart(title, epoch, rows, [bool(episode.get("success", False)) for episode in episodes])
+    success = [bool(episode.get("success", False)) for episode in episodes]
+    return SequenceChart(title, epoch, rows, success, [episode.get("solved_at") for episode in episodes])
 
 
 def plot_sequence_chart(chart: SequenceChart, colors: dict[str, tuple], path: Path) -> SequenceChart:
-    """One row per episode, one coloured block per primitive (success marked on the right); saves a PNG."""
+    """One row per episode, one coloured block per primitive, a black bar where the task was first
+    solved (episodes run on to the horizon after success), success marked on the right; saves a PNG."""
     longest = max((len(row) for row in chart.rows), default=1)
     fig, ax = plt.subplots(figsize=(max(6.0, 0.12 * longest + 2), 0.35 * len(chart.rows) + 1.5))
     for i, row in enumerate(chart.rows):
@@ -114,6 +117,8 @@ def plot_sequence_chart(chart: SequenceChart, colors: dict[str, tuple], path: Pa
             linewidth=0.5,
             height=0.8,
         )
+        if chart.solved_at[i] is not None:
+            ax.plot([chart.solved_at[i]] * 2, [y - 0.45, y + 0.45], color="black", linewidth=2)
         ax.text(longest + 0.5, y, "success" if chart.success[i] else "fail", va="center", fontsize="small")
     ax.set_yticks(range(len(chart.rows)), [f"ep {i}" for i in reversed(range(len(chart.rows)))])
     ax.set_xlim(0, longest + 6)

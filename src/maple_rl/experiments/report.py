@@ -24,7 +24,7 @@ from maple_rl.experiments.plots import (
     sequence_chart,
 )
 from maple_rl.experiments.rundata import EVAL_RETURN, EVAL_SUCCESS, RunData, load_runs
-from maple_rl.experiments.sequences import compositionality_score, mean_edit_distance
+from maple_rl.experiments.sequences import compositionality_score, mean_edit_distance, task_sketch
 from maple_rl.experiments.tables import (
     Summary,
     Table,
@@ -119,7 +119,7 @@ def quality_table(
     for group in groups:
         target = reference_for(group, reference) if any(run.eval_epochs for run in group.runs) else None
         for epoch in select_epochs(group.runs[0].eval_epochs, epochs):
-            sketches = [[ep["primitives"] for ep in _nearest_episodes(run, epoch)] for run in group.runs]
+            sketches = [[task_sketch(ep) for ep in _nearest_episodes(run, epoch)] for run in group.runs]
             scores = Summary.of([compositionality_score(per_run) for per_run in sketches])
             distance = (
                 Summary.of([mean_edit_distance(per_run, target) for per_run in sketches]) if target else None

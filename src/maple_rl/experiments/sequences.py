@@ -12,6 +12,11 @@ atomic actions (Nut Assembly: 0.87 with no atomic calls); atomic-heavy sketches 
 where lev is the Levenshtein distance and every atomic call is a token that matches nothing, not even
 another atomic call: atomic actions carry no reusable structure, so each one costs an edit. A single
 sketch is compared with itself, which gives 1 - (its fraction of atomic calls).
+
+An episode's task sketch is its primitives up to the one that first solved the task (`solved_at` in
+the evaluation files): episodes run on to the horizon after success, and what the policy does while
+holding a solved state (MAPLE's Lift policies keep calling atomic) is not part of how it solved it.
+Failed episodes, and files written before `solved_at` was recorded, use the whole sequence.
 """
 
 from __future__ import annotations
@@ -22,6 +27,12 @@ from collections.abc import Sequence
 from maple_rl.prior.edit_distance import edit_distance
 
 ATOMIC = "atomic"
+
+
+def task_sketch(episode: dict) -> list[str]:
+    """An evaluation episode's primitives up to the first success (all of them when never solved)."""
+    solved_at = episode.get("solved_at")
+    return list(episode["primitives"][:solved_at] if solved_at is not None else episode["primitives"])
 
 
 def _tokens(sketch: Sequence[str], copy: int, atomic: str) -> list[str]:

@@ -46,6 +46,7 @@ class EpisodeStats:
 
     ret: float = 0.0
     success: bool = False  # task success at any step
+    solved_at: int | None = None  # primitives executed when the task first succeeded (the task sketch's end)
     stage_success: dict[str, bool] = field(default_factory=dict)  # per stage, at any step
     primitives: list[str] = field(default_factory=list)
     low_level_steps: int = 0
@@ -57,6 +58,7 @@ class EpisodeStats:
         return {
             "primitives": self.primitives,
             "success": self.success,
+            "solved_at": self.solved_at,
             "return": self.ret,
             "stage_success": self.stage_success,
         }
@@ -157,10 +159,11 @@ class Collector:
 
     def _record(self, stats: EpisodeStats, info: dict, reward: float, shaping: float) -> None:
         stats.ret += reward
-        stats.success = stats.success or bool(info["success"])
+        stats.primitives.append(info["primitive"])
+        if info["success"] and not stats.success:
+            stats.success, stats.solved_at = True, len(stats.primitives)
         for name, done in info["stage_success"].items():
             stats.stage_success[name] = stats.stage_success.get(name, False) or bool(done)
-        stats.primitives.append(info["primitive"])
         stats.low_level_steps += int(info["low_level_steps"])
         stats.affordances.append(float(info["affordance"]))
         if self.prior_shaping:
