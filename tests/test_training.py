@@ -251,7 +251,8 @@ def test_cli_train_and_eval(tmp_path, capsys):
     )
 
 
-def test_ctrl_c_in_the_cli_saves_the_last_epoch_and_exits_cleanly(tmp_path):
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])  # Ctrl-C, a cluster scheduler's stop
+def test_ctrl_c_in_the_cli_saves_the_last_epoch_and_exits_cleanly(tmp_path, stop):
     command = [sys.executable, "-m", "maple_rl.cli.main", "train", "--task", "toy_point", "--preset", "smoke"]
     process = subprocess.Popen(
         [*command, "--epochs", "100000", "--out", str(tmp_path)],
@@ -264,7 +265,7 @@ def test_ctrl_c_in_the_cli_saves_the_last_epoch_and_exits_cleanly(tmp_path):
     deadline = time.monotonic() + 60
     while not list(tmp_path.glob("*/checkpoints/epoch_00000.pt")) and time.monotonic() < deadline:
         time.sleep(0.2)
-    process.send_signal(signal.SIGINT)
+    process.send_signal(stop)
     _, err = process.communicate(timeout=180)  # generous: a loaded 2-core machine is slow to exit
     assert process.returncode == 130 and "Traceback" not in err and "--resume" in err
     (run_dir,) = tmp_path.iterdir()

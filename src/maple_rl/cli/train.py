@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 
 EPILOG = """\
@@ -94,8 +95,13 @@ def _field_pairs(extra: list[str]) -> dict[str, str]:
     return pairs
 
 
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
 def run(args: argparse.Namespace) -> int:
-    """Build the config and train; prints the run directory."""
+    """Build the config and train; prints the run directory. SIGTERM (a scheduler's stop) acts as Ctrl-C."""
+    signal.signal(signal.SIGTERM, _interrupt)
     try:
         from maple_rl.training import apply_overrides, load_preset, train  # deferred: imports torch
         from maple_rl.training.trainer import read_run_config
