@@ -12,6 +12,7 @@ import pytest
 
 from maple_rl.cli.main import main
 from maple_rl.experiments.report import build_report, parse_epochs, select_epochs
+from maple_rl.experiments.rundata import EVAL_SUCCESS
 from maple_rl.experiments.sequences import (
     compositionality_score,
     mean_edit_distance,
@@ -265,3 +266,19 @@ def test_report_cli_and_bad_input(tmp_path, capsys):
     empty.mkdir()
     assert main(["report", str(empty), "--out", str(out)]) == 2
     assert "no runs" in capsys.readouterr().err
+
+
+def test_until_compares_runs_of_different_lengths_at_a_common_epoch(tmp_path):
+    # Seed 0 ran 30 epochs (evaluations 0, 10, 20), seed 1 only 20; at epoch 10 both were at 0.4.
+    make_run(tmp_path, "lift", 0, success=[0.0, 0.4, 1.0], episodes={0: [["reach"]], 20: [["grasp"]]})
+    make_run(tmp_path, "lift", 1, success=[0.0, 0.4])
+    full = build_report([tmp_path], tmp_path / "full")
+    assert full.tables[0].rows[0] == ["lift", "70.0 ± 30.0"]  # 100 % (epoch 20) and 40 % (epoch 10)
+    report = build_report([tmp_path], tmp_path / "until", until=10)
+    assert report.tables[0].rows[0] == ["lift", "40.0 ± 0.0"]
+    assert all(
+        epochs.max() <= 10 for epochs, _ in (run.eval_series(EVAL_SUCCESS) for run in report.groups[0].runs)
+    )
+    assert [chart.epoch for chart in report.charts] == [0]  # the epoch-20 episodes are past the cut
+    with pytest.raises(ValueError, match="--until"):
+        build_report([tmp_path], tmp_path / "bad", until=-1)

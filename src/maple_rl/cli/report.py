@@ -15,6 +15,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--epochs", help="epochs of the primitive-sequence charts, e.g. 100,2000")
     parser.add_argument("--reference", help='reference primitive sequence, e.g. "grasp, reach, release"')
     parser.add_argument("--final-window", type=int, default=1, help="average the last N evaluations per seed")
+    parser.add_argument(
+        "--until",
+        type=int,
+        metavar="EPOCH",
+        help="use runs only up to this epoch (to compare runs of different lengths)",
+    )
     parser.set_defaults(func=run)
 
 
@@ -26,6 +32,7 @@ def run(args: argparse.Namespace) -> int:
         epochs=parse_epochs(args.epochs),
         reference=args.reference,
         final_window=args.final_window,
+        until=args.until,
     )
     print(
         f"wrote {report.path} ({len(report.figures)} figures, {sum(len(g.runs) for g in report.groups)} runs)"

@@ -23,7 +23,7 @@ from maple_rl.experiments.plots import (
     primitive_colors,
     sequence_chart,
 )
-from maple_rl.experiments.rundata import EVAL_RETURN, EVAL_SUCCESS, RunData, load_runs
+from maple_rl.experiments.rundata import EVAL_RETURN, EVAL_SUCCESS, RunData, load_runs, until_epoch
 from maple_rl.experiments.sequences import compositionality_score, mean_edit_distance, task_sketch
 from maple_rl.experiments.tables import (
     Summary,
@@ -142,11 +142,19 @@ def build_report(
     epochs: Sequence[int] | None = None,
     reference: str | None = None,
     final_window: int = 1,
+    until: int | None = None,
 ) -> Report:
-    """Write `out/report.md` and its PNG figures for the runs in `paths`; return what was written."""
+    """Write `out/report.md` and its PNG figures for the runs in `paths`; return what was written.
+
+    `until`: use every run only up to that epoch (final values, curves and charts).
+    """
     if final_window < 1:
         raise ValueError(f"--final-window must be at least 1, got {final_window}")
+    if until is not None and until < 0:
+        raise ValueError(f"--until must be an epoch (>= 0), got {until}")
     runs = load_runs(paths)
+    if until is not None:
+        runs = [until_epoch(run, until) for run in runs]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     fields, groups = group_runs(runs)

@@ -138,3 +138,14 @@ def load_runs(paths: Sequence[str | os.PathLike]) -> list[RunData]:
             f"no runs (directories with config.json and progress.csv) in {', '.join(map(str, paths))}"
         )
     return [load_run(run_dir) for run_dir in found]
+
+
+def until_epoch(run: RunData, last: int) -> RunData:
+    """The run as it stood after epoch `last`: later progress rows and evaluation files left out.
+
+    Compares runs of different lengths at a common epoch (a longer run's "final" values otherwise
+    come from epochs the shorter one never reached).
+    """
+    keep = run.progress["epoch"] <= last
+    progress = {column: values[keep] for column, values in run.progress.items()}
+    return RunData(run.path, run.config, progress, [e for e in run.eval_epochs if e <= last], run.clutter)
