@@ -101,7 +101,7 @@ def _interrupt(signum: int, frame: object) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Build the config and train; prints the run directory. SIGTERM (a scheduler's stop) acts as Ctrl-C."""
-    signal.signal(signal.SIGTERM, _interrupt)
+    previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         from maple_rl.training import apply_overrides, load_preset, train  # deferred: imports torch
         from maple_rl.training.trainer import read_run_config
@@ -116,5 +116,7 @@ def run(args: argparse.Namespace) -> int:
         # Once training started, the trainer has saved the last completed epoch and said where.
         print("maple-rl train: interrupted", file=sys.stderr)
         return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)  # `main([...])` called in-process leaves no handler behind
     print(f"run directory: {run_dir}")
     return 0
