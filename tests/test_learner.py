@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from maple_rl.learner import Batch, HybridSAC, ReplayBuffer, SACConfig, UpdateNoise
+from maple_rl.learner import Batch, HybridSAC, ReplayBuffer, SACConfig, UpdateNoise, networks
 from maple_rl.learner.networks import StackedMLP, StackedMLPFunction, split_gaussian, tanh_gaussian_log_prob
 from maple_rl.learner.reference import ReferenceHybridSAC
 from maple_rl.learner.sac import LOSS_KEYS
@@ -255,7 +255,8 @@ def test_stacked_mlp_hand_written_backward_matches_finite_differences(shared_inp
     assert torch.autograd.gradcheck(apply, (x, *[p.detach() for p in params]))
 
 
-def test_frozen_critic_input_gradients_formed_in_forward_match_finite_differences():
+def test_frozen_critic_input_gradients_formed_in_forward_match_finite_differences(monkeypatch):
+    monkeypatch.setattr(networks, "CHUNK_ROWS", 3)  # 7 rows: chunks of 3, 3 and 1
     torch.manual_seed(1)
     critic = StackedMLP(2, 5, 1, 8, 2, 0.5, torch.float64).double()
     for param in critic.parameters():

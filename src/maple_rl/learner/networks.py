@@ -11,7 +11,7 @@ LOGIT_LIMIT = 10.0  # task-policy logits are clamped to +-10
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
 HALF_LOG_TWO_PI = 0.5 * math.log(2.0 * math.pi)
 ONEDNN_DTYPES = (torch.float32, torch.bfloat16)
-CACHE_ROWS = 512  # rows per chunk: a chunk's (512, 256) bf16 activations stay in the per-core L2 cache
+CHUNK_ROWS = 2560  # frozen-critic rows per chunk: fewer, larger calls are faster (per-call cost dominates)
 
 
 def linear(x: Tensor, weight_t: Tensor, bias: Tensor, relu: bool) -> Tensor:
@@ -100,7 +100,7 @@ class FrozenScalarMLPFunction(torch.autograd.Function):
 
     With one output per row, the gradient of row r's input is grad_out[r] times the vector
     d out_r / d x_r, which does not depend on grad_out. Forward computes it right after the row's
-    activations, in row chunks that stay in the CPU cache; backward is a row scaling. The same
+    activations, in row chunks of CHUNK_ROWS; backward is a row scaling. The same
     arithmetic as backpropagating through the layers, in another order.
     """
 
@@ -111,17 +111,17 @@ class FrozenScalarMLPFunction(torch.autograd.Function):
         out = torch.empty(len(weights[0]), len(x), 1, dtype=params[0].dtype, device=x.device)
         input_grad = torch.empty(len(weights[0]), *x.shape, dtype=x.dtype, device=x.device)
         for m in range(len(weights[0])):
-            for start in range(0, len(x), CACHE_ROWS):
-                h = [x_c[start : start + CACHE_ROWS]]  # h[l]: the input of layer l
+            for start in range(0, len(x), CHUNK_ROWS):
+                h = [x_c[start : start + CHUNK_ROWS]]  # h[l]: the input of layer l
                 for layer in range(num_layers):
                     relu = layer < num_layers - 1
                     h.append(linear(h[layer], weights[layer][m].T, biases[layer][m, 0], relu))
-                out[m, start : start + CACHE_ROWS] = h[-1]
+                out[m, start : start + CHUNK_ROWS] = h[-1]
                 g = weights[-1][m].T.expand(len(h[0]), -1)  # d out / d h[L-1]
                 for layer in range(num_layers - 2, -1, -1):
                     g = torch.ops.aten.threshold_backward(g, h[layer + 1], 0)
                     g = torch.mm(g, weights[layer][m].T)
-                input_grad[m, start : start + CACHE_ROWS] = g
+                input_grad[m, start : start + CHUNK_ROWS] = g
         ctx.save_for_backward(input_grad)
         return out
 
