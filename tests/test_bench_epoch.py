@@ -12,9 +12,10 @@ def test_epoch_measurement_times_the_three_phases_of_a_real_epoch():
     # test_async_collector.py.
     settings = {"task": "toy_point", "device": "cpu", "precision": "fp32", "seed": 0}
     result = measure_epoch(settings, 0.01, pipelined=False)
-    assert result["epoch_s"] == pytest.approx(
-        result["explore_s"] + result["train_s"] + result["eval_s"], abs=0.01
-    )
+    phases = result["explore_s"] + result["train_s"]
+    assert result["evaluating_epoch_s"] == pytest.approx(phases + result["eval_s"], abs=0.01)
+    assert result["epoch_s"] == pytest.approx(phases + result["eval_s"] / result["eval_every"], abs=0.01)
+    assert result["eval_every"] == 10  # the maple preset's
     assert min(result["explore_s"], result["train_s"], result["eval_s"]) > 0
     assert result["updates"] == 10 and 0 < result["replay_size"] <= 50  # 20 warm-up + 30 exploration steps
     assert result["peak_rss_full_1e6_replay_mb"] >= result["peak_rss_mb"] > 100

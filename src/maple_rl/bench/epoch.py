@@ -5,6 +5,8 @@ process, so each peak resident size is its own. The replay is filled by a short 
 low-level steps instead of the preset's 30,000: an update's cost does not depend on how full the
 replay is. Then one epoch as the preset runs it: 3,000 deterministic evaluation steps, 3,000
 exploration steps, 1,000 gradient steps at batch 1024 (`--scale` multiplies every budget).
+The preset evaluates only every 10th epoch, so `epoch_s` is its mean epoch (exploration + updates +
+a tenth of the evaluation); `evaluating_epoch_s` is an epoch that evaluates.
 
 - sync: the epoch right after warm-up.
 - pipelined (`async_collection`): epoch 1 of 3, the steady state: its exploration data was collected
@@ -61,7 +63,8 @@ def measure_epoch(settings: dict, scale: float, pipelined: bool) -> dict:
         "checkpoint_every": 1_000,
         "save_replay": False,
     }
-    cfg = apply_overrides(load_preset("maple"), overrides)
+    preset = load_preset("maple")
+    cfg = apply_overrides(preset, overrides)
     from maple_rl.training.trainer import train  # after the settings are validated: imports the sim
 
     with tempfile.TemporaryDirectory() as out:
@@ -69,8 +72,16 @@ def measure_epoch(settings: dict, scale: float, pipelined: bool) -> dict:
         with (Path(run_dir) / "progress.csv").open() as f:
             row = list(csv.DictReader(f))[1 if pipelined else 0]
         obs_dim, param_dim = _replay_dims(run_dir)
-    result = {key: round(float(row[f"time/{key}"]), 3) for key in ("explore_s", "train_s", "eval_s")}
-    result = {"epoch_s": round(sum(result.values()), 3), **result, "peak_rss_mb": _peak_rss_mb()}
+    phases = {key: round(float(row[f"time/{key}"]), 3) for key in ("explore_s", "train_s", "eval_s")}
+    # The preset evaluates every eval_every-th epoch: its mean epoch carries 1/eval_every of one evaluation.
+    mean_epoch_s = phases["explore_s"] + phases["train_s"] + phases["eval_s"] / preset.eval_every
+    result = {
+        "epoch_s": round(mean_epoch_s, 3),
+        **phases,
+        "eval_every": preset.eval_every,
+        "evaluating_epoch_s": round(sum(phases.values()), 3),
+        "peak_rss_mb": _peak_rss_mb(),
+    }
     if pipelined:
         result["collector_peak_rss_mb"] = _peak_rss_mb(resource.RUSAGE_CHILDREN)
     else:
