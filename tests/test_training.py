@@ -262,9 +262,11 @@ def test_ctrl_c_in_the_cli_saves_the_last_epoch_and_exits_cleanly(tmp_path, stop
         # terminal does not. Give the child the terminal's default, as a Ctrl-C would find it.
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 300  # start-up (imports, numba's first compile) is slow on a loaded machine
     while not list(tmp_path.glob("*/checkpoints/epoch_00000.pt")) and time.monotonic() < deadline:
+        assert process.poll() is None, process.communicate()[1]
         time.sleep(0.2)
+    assert list(tmp_path.glob("*/checkpoints/epoch_00000.pt")), "no epoch finished within 300 s"
     process.send_signal(stop)
     _, err = process.communicate(timeout=180)  # generous: a loaded 2-core machine is slow to exit
     assert process.returncode == 130 and "Traceback" not in err and "--resume" in err
