@@ -282,3 +282,19 @@ def test_until_compares_runs_of_different_lengths_at_a_common_epoch(tmp_path):
     assert [chart.epoch for chart in report.charts] == [0]  # the epoch-20 episodes are past the cut
     with pytest.raises(ValueError, match="--until"):
         build_report([tmp_path], tmp_path / "bad", until=-1)
+
+
+def test_epochs_to_success_counts_seeds_that_never_get_there_as_censored(tmp_path):
+    for seed, success in enumerate([[0.0, 0.5, 0.95], [0.0, 0.9, 1.0], [0.0, 0.3, 0.5]]):
+        make_run(tmp_path, "lift", seed, success=success)
+    report = build_report([tmp_path], tmp_path / "out")
+    table = next(table for table in report.tables if table.title.startswith("Epochs to"))
+    assert table.title == "Epochs to the first evaluation at >= 90 % success"
+    # Epochs 20 and 10 (63,000 and 33,000 low-level steps); seed 2 was last evaluated at epoch 20.
+    assert table.rows == [["lift", "2 of 3", "20 (s0), 10 (s1), > 20 (s2)", "15.0", "48,000"]]
+    assert "| lift | 2 of 3 | 20 (s0), 10 (s1), > 20 (s2) | 15.0 | 48,000 |" in report.path.read_text()
+    half = build_report([tmp_path], tmp_path / "half", threshold=50)
+    table = next(table for table in half.tables if table.title.startswith("Epochs to"))
+    assert table.rows[0][1:4] == ["3 of 3", "10 (s0), 10 (s1), 20 (s2)", "13.3"]
+    with pytest.raises(ValueError, match="--threshold"):
+        build_report([tmp_path], tmp_path / "bad", threshold=0)

@@ -21,6 +21,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="EPOCH",
         help="use runs only up to this epoch (to compare runs of different lengths)",
     )
+    parser.add_argument(
+        "--threshold",
+        type=float,
+        default=90.0,
+        metavar="PERCENT",
+        help="success rate of the epochs-to-success table (default 90)",
+    )
     parser.set_defaults(func=run)
 
 
@@ -33,6 +40,7 @@ def run(args: argparse.Namespace) -> int:
         reference=args.reference,
         final_window=args.final_window,
         until=args.until,
+        threshold=args.threshold,
     )
     print(
         f"wrote {report.path} ({len(report.figures)} figures, {sum(len(g.runs) for g in report.groups)} runs)"

@@ -30,6 +30,7 @@ from maple_rl.experiments.tables import (
     Table,
     clutter_table,
     detail_table,
+    sample_efficiency_table,
     staged_table,
     success_pivot_table,
 )
@@ -143,11 +144,15 @@ def build_report(
     reference: str | None = None,
     final_window: int = 1,
     until: int | None = None,
+    threshold: float = 90.0,
 ) -> Report:
     """Write `out/report.md` and its PNG figures for the runs in `paths`; return what was written.
 
     `until`: use every run only up to that epoch (final values, curves and charts).
+    `threshold`: the success rate (%) whose first evaluation the sample-efficiency table reports.
     """
+    if not 0.0 < threshold <= 100.0:
+        raise ValueError(f"--threshold must be a success rate in (0, 100] %, got {threshold}")
     if final_window < 1:
         raise ValueError(f"--final-window must be at least 1, got {final_window}")
     if until is not None and until < 0:
@@ -162,7 +167,12 @@ def build_report(
 
     report.tables.append(success_pivot_table(groups, final_window))
     report.tables.append(detail_table(groups, final_window))
-    for optional in (staged_table(groups, final_window), clutter_table(groups)):
+    optional_tables = (
+        sample_efficiency_table(groups, threshold),
+        staged_table(groups, final_window),
+        clutter_table(groups),
+    )
+    for optional in optional_tables:
         if optional is not None:
             report.tables.append(optional)
 
