@@ -130,6 +130,19 @@ def test_fp32_updates_match_the_reference_step_for_step():
     torch.testing.assert_close(agent.log_alpha_p, reference.log_alpha_p.detach())
 
 
+def test_compiled_networks_give_the_same_updates():
+    # sac.compile=true: torch.compile traces the stacked networks (inductor picks the kernels). It is
+    # slower than the eager update on the project CPUs, but must compute the same thing.
+    eager, compiled = make_agent("fp32", seed=3), make_agent("fp32", seed=3, compile=True)
+    for step in range(2):
+        batch, noise = random_batch(30 + step), fixed_noise(40 + step)
+        ours, theirs = compiled.update(batch, noise), eager.update(batch, noise)
+        for name in LOSS_KEYS:
+            assert ours[name] == pytest.approx(theirs[name], rel=1e-5, abs=1e-7), (step, name)
+    for mine, ref in zip(compiled.q.parameters(), eager.q.parameters(), strict=True):
+        torch.testing.assert_close(mine, ref, rtol=1e-5, atol=1e-7)
+
+
 def goal_bandit_reward(goal: np.ndarray, k: np.ndarray, x: np.ndarray, rewarded: int) -> np.ndarray:
     """Primitive `rewarded` earns 1 - |x[:2] - goal|, every other primitive 0."""
     return np.where(k == rewarded, 1.0 - np.linalg.norm(x[:, :2] - goal, axis=1), 0.0)

@@ -20,7 +20,8 @@ def linear(x: Tensor, weight_t: Tensor, bias: Tensor, relu: bool) -> Tensor:
     On the project CPUs a separate bias or ReLU pass over a (5120, 256) activation costs about as much
     as the bf16 matmul that produced it; oneDNN applies both while the output tile is in registers.
     """
-    if x.device.type == "cpu" and x.dtype in ONEDNN_DTYPES and torch.backends.mkldnn.is_available():
+    fused = x.device.type == "cpu" and x.dtype in ONEDNN_DTYPES and torch.backends.mkldnn.is_available()
+    if fused and not torch.compiler.is_compiling():  # under torch.compile, inductor picks the kernels
         return torch.ops.mkldnn._linear_pointwise(x, weight_t, bias, "relu" if relu else "none", [], "")
     out = nn.functional.linear(x, weight_t, bias)
     return out.relu_() if relu else out
