@@ -28,8 +28,8 @@ def on(device: str, batch: Batch, noise: UpdateNoise) -> tuple[Batch, UpdateNois
     )
 
 
-def test_fp32_updates_on_cuda_match_the_cpu():
-    torch.backends.cuda.matmul.allow_tf32 = False  # compare fp32 with fp32
+def test_fp32_updates_on_cuda_match_the_cpu(monkeypatch):
+    monkeypatch.setattr(torch.backends.cuda.matmul, "allow_tf32", False)  # compare fp32 with fp32
     torch.manual_seed(0)
     config = SACConfig(batch_size=BATCH, precision="fp32")
     cpu_agent = HybridSAC(OBS_DIM, K, P, config, "cpu")
