@@ -28,8 +28,16 @@ def on(device: str, batch: Batch, noise: UpdateNoise) -> tuple[Batch, UpdateNois
     )
 
 
-def test_fp32_updates_on_cuda_match_the_cpu(monkeypatch):
-    monkeypatch.setattr(torch.backends.cuda.matmul, "allow_tf32", False)  # compare fp32 with fp32
+@pytest.fixture
+def no_tf32():
+    """fp32 matmuls on the GPU in full fp32 (torch's cuBLAS flag is not a plain attribute)."""
+    before = torch.backends.cuda.matmul.allow_tf32
+    torch.backends.cuda.matmul.allow_tf32 = False
+    yield
+    torch.backends.cuda.matmul.allow_tf32 = before
+
+
+def test_fp32_updates_on_cuda_match_the_cpu(no_tf32):
     torch.manual_seed(0)
     config = SACConfig(batch_size=BATCH, precision="fp32")
     cpu_agent = HybridSAC(OBS_DIM, K, P, config, "cpu")
