@@ -102,13 +102,6 @@ def detail_table(groups: Sequence[RunGroup], window: int = 1) -> Table:
     return table
 
 
-def first_epoch_at(run: RunData, column: str, threshold: float) -> int | None:
-    """The first evaluated epoch at which `column` reaches `threshold`; None if it never does."""
-    epochs, values = run.eval_series(column)
-    reached = np.flatnonzero(values >= threshold)
-    return int(epochs[reached[0]]) if reached.size else None
-
-
 def sample_efficiency_table(groups: Sequence[RunGroup], threshold: float) -> Table | None:
     """Per group: the epochs (and low-level steps) to the first evaluation at >= `threshold` % success.
 
@@ -122,22 +115,23 @@ def sample_efficiency_table(groups: Sequence[RunGroup], threshold: float) -> Tab
     for group in groups:
         cells, epochs, steps = [], [], []
         for run in group.runs:
-            evaluated, _ = run.eval_series(EVAL_SUCCESS)
+            evaluated, success = run.eval_series(EVAL_SUCCESS)
             if not evaluated.size:
                 continue
-            epoch = first_epoch_at(run, EVAL_SUCCESS, threshold / 100.0)
-            if epoch is None:
+            reached = np.flatnonzero(success >= threshold / 100.0)
+            if not reached.size:
                 cells.append(f"> {evaluated[-1]} (s{run.seed})")
                 continue
+            epoch = int(evaluated[reached[0]])
             cells.append(f"{epoch} (s{run.seed})")
             epochs.append(epoch)
             row = np.flatnonzero(run.progress["epoch"] == epoch)[0]
             steps.append(float(run.progress["env_steps"][row]))
         if cells:
-            reached = f"{len(epochs)} of {len(cells)}"
+            count = f"{len(epochs)} of {len(cells)}"
             mean_epoch = f"{np.mean(epochs):.1f}" if epochs else "-"
             mean_steps = f"{np.mean(steps):,.0f}" if steps else "-"
-            table.rows.append([group.label(), reached, ", ".join(cells), mean_epoch, mean_steps])
+            table.rows.append([group.label(), count, ", ".join(cells), mean_epoch, mean_steps])
     return table if table.rows else None
 
 
