@@ -11,7 +11,13 @@ export PYOPENGL_PLATFORM ?= egl
 
 .PHONY: venv train test lint format clean
 
+# tcmalloc (optional, about 10 % faster updates; the CLI preloads it when present): installed when
+# this runs as root on Debian/Ubuntu, otherwise a hint is printed.
 $(STAMP): pyproject.toml constraints.txt
+	@ldconfig -p | grep -q libtcmalloc_minimal.so.4 || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && \
+	  { apt-get install -y -qq libtcmalloc-minimal4 >/dev/null 2>&1 || \
+	    { apt-get update -qq && apt-get install -y -qq libtcmalloc-minimal4 >/dev/null; }; }; } || \
+	  echo "note: apt-get install libtcmalloc-minimal4 makes training about 10 % faster (optional)"
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q -c constraints.txt -e '.[dev]'

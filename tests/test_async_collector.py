@@ -2,6 +2,7 @@
 
 import csv
 import os
+import threading
 
 import numpy as np
 import pytest
@@ -57,16 +58,24 @@ def test_collector_process_is_pinned_reports_errors_and_is_reaped_on_exceptions(
     agent = build_agent(cfg, obs_dim, len(env.primitive_names), env.param_dim, "cpu")
     rng = np.random.default_rng(0)
     own_cpus, cpus = os.sched_getaffinity(0), pinned_cpus()
+    threads = torch.get_num_threads()
+    torch.set_num_threads(2)
     with pytest.raises(KeyError, match="interrupted"), AsyncCollector(cfg, None, obs_dim) as collector:
         pid = collector.process.pid
         collector.submit(12, "primitives", collection_request(agent, rng))
         episodes, transitions = collector.result()
+        assert not collector.busy()
         assert sum(len(e.primitives) for e in episodes) == 12 == len(transitions)
         obs, k, x, reward, next_obs, terminal = transitions[0]
         assert obs.shape == (obs_dim,) and x.shape == (env.param_dim,) and 0 <= k < len(env.primitive_names)
         if cpus is not None:  # learner on the first allowed CPU, collector on the second
             assert os.sched_getaffinity(0) == {cpus[0]}
             assert os.sched_getaffinity(pid) == {cpus[1]}
+            # torch's worker threads were started before the pin: the learner's second thread can use
+            # the collector's CPU whenever the collector is idle.
+            me = threading.get_native_id()
+            others = [int(tid) for tid in os.listdir("/proc/self/task") if int(tid) != me]
+            assert any(cpus[1] in os.sched_getaffinity(tid) for tid in others)
         # An error in the collector process arrives as one RuntimeError with its traceback.
         broken = collection_request(agent, rng)
         broken["policy"]["task_policy"] = {}
@@ -74,7 +83,9 @@ def test_collector_process_is_pinned_reports_errors_and_is_reaped_on_exceptions(
         with pytest.raises(RuntimeError, match="collector process failed"):
             collector.result()
         collector.submit(10_000, "primitives", collection_request(agent, rng))
+        assert collector.busy()
         raise KeyError("interrupted")  # the trainer fails while a collection is in flight
+    torch.set_num_threads(threads)
     assert not collector.process.is_alive() and collector.process.exitcode is not None
     with pytest.raises(ChildProcessError):  # reaped: no zombie left
         os.waitpid(pid, os.WNOHANG)

@@ -1,6 +1,7 @@
 """`maple-rl bench epoch`: one maple-preset epoch's timings and peak RSS, at a tiny scale."""
 
 import argparse
+import os
 
 import pytest
 
@@ -19,6 +20,8 @@ def test_epoch_measurement_times_the_three_phases_of_a_real_epoch():
     assert min(result["explore_s"], result["train_s"], result["eval_s"]) > 0
     assert result["updates"] == 10 and 0 < result["replay_size"] <= 50  # 20 warm-up + 30 exploration steps
     assert result["peak_rss_full_1e6_replay_mb"] >= result["peak_rss_mb"] > 100
+    assert result["threads"] == min(2, len(os.sched_getaffinity(0)))  # the training default, "auto"
+    assert result["allocator"] in ("system", "tcmalloc")
 
 
 def test_epoch_bench_rejects_a_bad_scale():

@@ -2,6 +2,7 @@
 
 import io
 import math
+import os
 
 import numpy as np
 import pytest
@@ -9,8 +10,10 @@ import torch
 
 from maple_rl.learner import Batch, HybridSAC, ReplayBuffer, SACConfig, UpdateNoise, networks
 from maple_rl.learner.networks import StackedMLP, StackedMLPFunction, split_gaussian, tanh_gaussian_log_prob
+from maple_rl.learner.precision import cpu_has_bf16
 from maple_rl.learner.reference import ReferenceHybridSAC
 from maple_rl.learner.sac import LOSS_KEYS
+from maple_rl.learner.threads import resolve_threads, update_is_thread_invariant
 
 OBS_DIM, K, P, BATCH = 21, 5, 7, 256  # MAPLE's Lift sizes, a smaller batch and width for speed
 NETWORK_LOSSES = {
@@ -277,3 +280,18 @@ def test_frozen_critic_input_gradients_formed_in_forward_match_finite_difference
     x = torch.randn(7, 5, dtype=torch.float64, requires_grad=True)
     assert torch.autograd.gradcheck(lambda x: critic(x, frozen=True), (x,))
     assert all(param.grad is None for param in critic.parameters())
+
+
+@pytest.mark.skipif(not cpu_has_bf16() or len(os.sched_getaffinity(0)) < 2, reason="needs bf16 and 2 CPUs")
+def test_bf16_update_is_bit_identical_at_one_and_two_threads():
+    # What lets a pipelined run give up a thread while its collector explores and stay reproducible.
+    agent = HybridSAC(OBS_DIM, K, P, SACConfig(batch_size=1024, precision="bf16"))
+    rng_state, before = torch.get_rng_state(), [p.detach().clone() for p in agent.q.parameters()]
+    assert update_is_thread_invariant(agent, (1, 2))
+    assert torch.get_num_threads() == 1 and torch.equal(rng_state, torch.get_rng_state())
+    assert all(torch.equal(a, b) for a, b in zip(before, agent.q.parameters(), strict=True))  # untouched
+
+
+def test_auto_threads_follow_the_cpus_this_process_may_use():
+    assert resolve_threads(3) == 3
+    assert resolve_threads(0) == min(2, len(os.sched_getaffinity(0)))

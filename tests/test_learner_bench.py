@@ -10,8 +10,9 @@ from maple_rl.bench.learner import run_learner_bench
 
 def test_learner_bench_reports_rates_for_both_learners(monkeypatch):
     monkeypatch.setattr(learner_bench, "WARMUP_UPDATES", 1)  # keep the test to a few seconds
-    args = argparse.Namespace(device="cpu", precision="auto", updates=2, seed=0, json=True)
+    args = argparse.Namespace(device="cpu", precision="auto", updates=2, seed=0, json=True, threads=2)
     result = run_learner_bench(args)
+    assert result["threads"] == 2
     assert result["optimized_updates_per_s"] > 0 and result["reference_updates_per_s"] > 0
     expected = result["optimized_updates_per_s"] / result["reference_updates_per_s"]
     assert result["speedup"] == pytest.approx(expected, rel=1e-2)
@@ -25,6 +26,22 @@ def test_learner_bench_reports_rates_for_both_learners(monkeypatch):
 
 def test_learner_bench_rejects_bad_arguments():
     with pytest.raises(ValueError, match="--device"):
-        run_learner_bench(argparse.Namespace(device="tpu", precision="auto", updates=2, seed=0, json=True))
+        run_learner_bench(_args(device="tpu"))
     with pytest.raises(ValueError, match="--updates"):
-        run_learner_bench(argparse.Namespace(device="cpu", precision="auto", updates=0, seed=0, json=True))
+        run_learner_bench(_args(updates=0))
+    with pytest.raises(ValueError, match="--threads"):
+        run_learner_bench(_args(threads=-1))
+
+
+def _args(**changes) -> argparse.Namespace:
+    return argparse.Namespace(
+        **{
+            "device": "cpu",
+            "precision": "auto",
+            "updates": 2,
+            "seed": 0,
+            "json": True,
+            "threads": 1,
+            **changes,
+        }
+    )

@@ -2,6 +2,7 @@
 
 import csv
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -11,7 +12,7 @@ import numpy as np
 import pytest
 
 import maple_rl
-from maple_rl.cli.main import main
+from maple_rl.cli.main import LIBRARY_DIRS, TCMALLOC, main
 from maple_rl.learner import HybridSAC
 from maple_rl.training import apply_overrides, evaluate_run, load_agent, load_preset, train
 from maple_rl.training.checkpoint import load_checkpoint
@@ -273,3 +274,20 @@ def test_ctrl_c_in_the_cli_saves_the_last_epoch_and_exits_cleanly(tmp_path, stop
     (run_dir,) = tmp_path.iterdir()
     saved = load_checkpoint(run_dir / "checkpoints" / "latest.pt")["epoch"]
     assert saved >= 0 and len(read_rows(run_dir)) == saved + 1
+
+
+@pytest.mark.skipif(
+    not any(os.path.exists(os.path.join(d, TCMALLOC)) for d in LIBRARY_DIRS), reason="tcmalloc not installed"
+)
+def test_the_command_line_runs_with_tcmalloc_unless_told_not_to():
+    code = (
+        "from maple_rl.cli.main import preload_tcmalloc; preload_tcmalloc(); "
+        "from maple_rl.learner.allocator import loaded_allocator; print(loaded_allocator())"
+    )
+    for opt_out, expected in (("1", "tcmalloc"), ("0", "system")):
+        env = {key: value for key, value in os.environ.items() if key != "LD_PRELOAD"}
+        env["MAPLE_RL_TCMALLOC"] = opt_out
+        done = subprocess.run(
+            [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+        )
+        assert done.stdout.strip() == expected, done.stderr

@@ -28,6 +28,8 @@ import traceback
 from pathlib import Path
 
 from maple_rl.learner import ReplayBuffer
+from maple_rl.learner.allocator import loaded_allocator
+from maple_rl.learner.threads import resolve_threads
 from maple_rl.training.checkpoint import load_checkpoint
 from maple_rl.training.config import apply_overrides, load_preset
 
@@ -81,6 +83,8 @@ def measure_epoch(settings: dict, scale: float, pipelined: bool) -> dict:
         "eval_every": preset.eval_every,
         "evaluating_epoch_s": round(sum(phases.values()), 3),
         "peak_rss_mb": _peak_rss_mb(),
+        "threads": resolve_threads(cfg.torch_threads),
+        "allocator": loaded_allocator(),
     }
     if pipelined:
         result["collector_peak_rss_mb"] = _peak_rss_mb(resource.RUSAGE_CHILDREN)

@@ -19,9 +19,11 @@ import numpy as np
 import torch
 
 from maple_rl.learner import HybridSAC, ReplayBuffer, SACConfig, UpdateNoise
+from maple_rl.learner.allocator import loaded_allocator
 from maple_rl.learner.precision import bf16_supported
 from maple_rl.learner.reference import ReferenceHybridSAC
 from maple_rl.learner.sac import LOSS_KEYS
+from maple_rl.learner.threads import resolve_threads
 
 OBS_DIM, NUM_PRIMITIVES, PARAM_DIM = 21, 5, 7
 REPLAY_SIZE = 20_000
@@ -79,7 +81,10 @@ def run_learner_bench(args: argparse.Namespace) -> dict:
         raise ValueError(f"--updates must be at least 1, got {args.updates}")
     device = resolve_device(args.device)
     torch.manual_seed(args.seed)
-    config = SACConfig(precision=args.precision)  # sets one torch thread (config.num_threads)
+    if args.threads < 0:
+        raise ValueError(f"--threads must be 0 (auto) or a positive count, got {args.threads}")
+    # Both learners run with the same torch threads (one by default, as the original code was run).
+    config = SACConfig(precision=args.precision, num_threads=resolve_threads(args.threads))
     agent = HybridSAC(OBS_DIM, NUM_PRIMITIVES, PARAM_DIM, config, device)
     reference = ReferenceHybridSAC(agent)
     replay = filled_replay(args.seed)
@@ -123,6 +128,7 @@ def run_learner_bench(args: argparse.Namespace) -> dict:
         "bf16_hardware": bf16_supported(device),
         "device": str(device),
         "threads": torch.get_num_threads(),
+        "allocator": loaded_allocator(),
         "updates": args.updates,
         "batch_size": config.batch_size,
         "sizes": {"obs_dim": OBS_DIM, "num_primitives": NUM_PRIMITIVES, "param_dim": PARAM_DIM},

@@ -23,6 +23,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--precision", default="auto", choices=["auto", "bf16", "fp32"])
     parser.add_argument("--primitives", type=int, default=60, help="primitives per path (sim bench)")
     parser.add_argument("--updates", type=int, default=50, help="updates per variant (learner bench)")
+    parser.add_argument(
+        "--threads", type=int, default=1, help="torch threads of both learners (learner bench; 0: auto)"
+    )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--scale", type=float, default=1.0, help="budget multiplier in (0, 1] (epoch bench)")
     parser.add_argument("--json", action="store_true", help="print only the JSON object")

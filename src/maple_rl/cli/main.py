@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 # Each module defines `register(subparsers)`, which adds its parser and sets `func(args) -> int`.
@@ -19,6 +20,11 @@ SUBCOMMANDS = [
 ]
 
 
+# Debian's libtcmalloc-minimal4: about 10 % faster updates than glibc malloc (docs/performance.md).
+TCMALLOC = "libtcmalloc_minimal.so.4"
+LIBRARY_DIRS = ("/usr/lib/x86_64-linux-gnu", "/usr/lib/aarch64-linux-gnu", "/usr/lib64", "/usr/lib")
+
+
 class UserError(Exception):
     """Bad input from the user: printed as one clear message, exit status 2."""
 
@@ -32,8 +38,26 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def preload_tcmalloc() -> None:
+    """Re-run this command with tcmalloc preloaded where it is installed; MAPLE_RL_TCMALLOC=0 opts out.
+
+    An allocator can only be chosen before the process starts, hence the exec. Child processes (the
+    pipelined collector, sweep workers) inherit LD_PRELOAD.
+    """
+    preloaded = os.environ.get("LD_PRELOAD", "")
+    if os.environ.get("MAPLE_RL_TCMALLOC", "1") == "0" or "tcmalloc" in preloaded:
+        return
+    paths = [os.path.join(directory, TCMALLOC) for directory in LIBRARY_DIRS]
+    path = next((path for path in paths if os.path.exists(path)), None)
+    if path is not None:
+        env = {**os.environ, "LD_PRELOAD": f"{path} {preloaded}".strip()}
+        os.execve(sys.executable, sys.orig_argv, env)  # the same command line, interpreter options included
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the CLI; return the process exit status."""
+    """Run the CLI (on the command line: with tcmalloc, see preload_tcmalloc); return the exit status."""
+    if argv is None:
+        preload_tcmalloc()
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
     if extra and not getattr(args, "accepts_extra", False):

@@ -29,3 +29,12 @@ def retain_freed_memory() -> bool:
     return bool(mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD_MAX)) and bool(
         mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD)
     )
+
+
+def loaded_allocator() -> str:
+    """ "tcmalloc" where this process runs with tcmalloc (LD_PRELOAD), else "system"."""
+    try:
+        with open("/proc/self/maps") as maps:
+            return "tcmalloc" if "tcmalloc" in maps.read() else "system"
+    except OSError:
+        return "system"

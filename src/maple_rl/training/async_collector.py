@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from maple_rl.learner.threads import start_intra_op_workers
 from maple_rl.prior import PriorKnowledge
 from maple_rl.training.collector import Collector, EpisodeStats, Replay
 from maple_rl.training.config import TrainConfig
@@ -126,6 +127,7 @@ class AsyncCollector:
         self.process.start()
         child_conn.close()
         if cpus is not None:
+            start_intra_op_workers()  # before the pin, which new threads would inherit
             os.sched_setaffinity(0, {cpus[0]})
         self.in_flight = False
         self.closed = False
@@ -143,6 +145,10 @@ class AsyncCollector:
                 "with async_collection must run as a file with an `if __name__ == '__main__':` guard"
             ) from None
         self.in_flight = True
+
+    def busy(self) -> bool:
+        """Whether a collection is in flight and not finished yet."""
+        return self.in_flight and not self.conn.poll()
 
     def result(self) -> tuple[list[EpisodeStats], list[tuple]]:
         """(episodes, transitions) of the collection in flight, waiting for it."""
@@ -212,6 +218,10 @@ class PipelinedExploration:
         if more_epochs:
             self.collector.submit(self.cfg.expl_steps_per_epoch, self.cfg.budget_unit, self.pending)
         return episodes
+
+    def collecting(self) -> bool:
+        """Whether the collector process is exploring right now (its CPU is taken)."""
+        return self.collector is not None and self.collector.busy()
 
     def close(self) -> None:
         """Shut the collector process down."""

@@ -78,7 +78,7 @@ class TrainConfig:
     eval_steps: int = 3_000  # deterministic evaluation budget, in budget_unit
     replay_size: int = 1_000_000
     checkpoint_every: int = 25  # epoch_NNNNN.pt (no replay) every this many epochs; latest.pt every epoch
-    torch_threads: int = 1  # torch.set_num_threads; overrides sac.num_threads during training
+    torch_threads: int = 0  # the learner's torch threads (0: auto, min(2, CPUs)); overrides sac.num_threads
     device: str = "auto"  # "auto" (cuda if available), "cpu" or "cuda"
     save_replay: bool = True  # include the replay buffer in checkpoints (needed for exact resume)
     async_collection: bool = False  # explore in a pinned process during the updates (async_collector.py)
@@ -90,9 +90,11 @@ class TrainConfig:
             )
         if self.device not in DEVICES:
             raise ValueError(f"device must be one of {', '.join(DEVICES)}, got {self.device!r}")
-        for name in ("epochs", "eval_every", "replay_size", "checkpoint_every", "torch_threads"):
+        for name in ("epochs", "eval_every", "replay_size", "checkpoint_every"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)}")
+        if self.torch_threads < 0:
+            raise ValueError(f"torch_threads must be 0 (auto) or a positive count, got {self.torch_threads}")
         for name in ("warmup_steps", "expl_steps_per_epoch", "updates_per_epoch", "eval_steps"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")

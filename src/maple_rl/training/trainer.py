@@ -16,6 +16,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+import os
 import random
 import sys
 import time
@@ -30,6 +31,7 @@ from tqdm import tqdm
 
 import maple_rl
 from maple_rl.learner import HybridSAC, ReplayBuffer
+from maple_rl.learner.threads import resolve_threads, set_threads, update_is_thread_invariant
 from maple_rl.training.async_collector import PipelinedExploration
 from maple_rl.training.checkpoint import find_checkpoint, load_checkpoint, save_checkpoint
 from maple_rl.training.collector import Collector, agent_obs_dim, build_prior, shaping_mean, summarize
@@ -58,7 +60,7 @@ def build_agent(
     cfg: TrainConfig, obs_dim: int, num_primitives: int, param_dim: int, device: str
 ) -> HybridSAC:
     """A fresh HybridSAC of these sizes; cfg.torch_threads governs torch's thread count."""
-    sac = dataclasses.replace(cfg.sac, num_threads=cfg.torch_threads)
+    sac = dataclasses.replace(cfg.sac, num_threads=resolve_threads(cfg.torch_threads))
     return HybridSAC(obs_dim, num_primitives, param_dim, config=sac, device=device)
 
 
@@ -96,7 +98,8 @@ class Trainer:
 
     def __init__(self, cfg: TrainConfig, run_dir: Path, state: dict[str, Any] | None = None) -> None:
         self.cfg, self.run_dir = cfg, run_dir
-        torch.set_num_threads(cfg.torch_threads)
+        self.threads = resolve_threads(cfg.torch_threads)
+        torch.set_num_threads(self.threads)
         random.seed(cfg.seed)
         torch.manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
@@ -110,6 +113,7 @@ class Trainer:
         self.journal = _ReplayJournal(self.replay)
         self.collector = Collector(self.env, self.agent, self.rng, self.prior, cfg.prior)
         self.pipeline = PipelinedExploration(cfg, self.prior, obs_dim) if cfg.async_collection else None
+        self.threads_while_collecting = self._threads_while_collecting()
         self.counters = {"env_steps": 0, "primitives": 0, "updates": 0, "wall_time_s": 0.0}
         self.epoch = -1  # last completed epoch; -1 once warm-up is done
         self.dims = (obs_dim, len(self.primitive_names), self.env.param_dim)
@@ -211,14 +215,31 @@ class Trainer:
         self.log.write_row(row, stage_names)
         return row
 
+    def _threads_while_collecting(self) -> int:
+        """The learner's threads while the collector process explores (pipelined mode on the CPU).
+
+        Where the learner's threads and the collector need more CPUs than there are, the learner gives
+        one up while the collector runs and takes it back when the collection is done, but only if its
+        update is bit-identical at both thread counts (checked here): a run must not depend on timing.
+        """
+        if self.pipeline is None or self.agent.device.type != "cpu":
+            return self.threads
+        fewer = max(1, min(self.threads, len(os.sched_getaffinity(0)) - 1))
+        if fewer == self.threads or not update_is_thread_invariant(self.agent, (self.threads, fewer)):
+            return self.threads
+        return fewer
+
     def _train_updates(self) -> dict[str, float]:
         if len(self.replay) == 0 or self.cfg.updates_per_epoch == 0:
             return {}
         sums: dict[str, float] = {}
         for _ in range(self.cfg.updates_per_epoch):
+            if self.threads_while_collecting != self.threads:
+                set_threads(self.threads_while_collecting if self.pipeline.collecting() else self.threads)
             stats = self.agent.update(self.replay.sample(self.cfg.sac.batch_size, self.device))
             for key, value in stats.items():
                 sums[key] = sums.get(key, 0.0) + value
+        set_threads(self.threads)
         self.counters["updates"] += self.cfg.updates_per_epoch
         means = {f"train/{key}": total / self.cfg.updates_per_epoch for key, total in sums.items()}
         return {key: value for key, value in means.items() if key in TRAIN_COLUMNS}
