@@ -2,11 +2,9 @@
 
 Sizes are the maple preset's on Lift (obs 21, K 5, P 7, batch 1024, 2 x 256 MLPs). The two learners
 are timed in alternating rounds, so a machine shared with other work slows both alike; each timed
-update includes sampling its batch from a filled replay buffer.
-
-Optional, not relied on: preloading tcmalloc (Debian package libtcmalloc-minimal4) takes the page
-faults of large allocations out of every update, on top of what `learner.allocator` does for glibc:
-    LD_PRELOAD=/usr/lib/x86_64-linux-gnu/libtcmalloc_minimal.so.4 maple-rl bench learner
+update includes sampling its batch from a filled replay buffer. Both run with the same torch
+threads (`--threads`, default one); "allocator" says whether tcmalloc was preloaded (the CLI does so
+where it is installed, see `maple_rl.cli.main.preload_tcmalloc`).
 """
 
 from __future__ import annotations
