@@ -43,8 +43,8 @@ def update_is_thread_invariant(agent: HybridSAC, thread_counts: tuple[int, ...])
     not values. On the project CPUs the bf16 update is invariant at 1 and 2 threads, the fp32 one not.
     """
     generator = torch.Generator(device=agent.device).manual_seed(0)
-    size, dims = agent.config.batch_size, (agent.obs_dim, agent.num_primitives, agent.param_dim)
-    obs_dim, num_primitives, param_dim = dims
+    size = agent.config.batch_size
+    obs_dim, num_primitives, param_dim = agent.obs_dim, agent.num_primitives, agent.param_dim
 
     def uniform(*shape: int) -> torch.Tensor:
         return torch.rand(*shape, device=agent.device, generator=generator) * 2 - 1
