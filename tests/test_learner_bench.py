@@ -10,8 +10,7 @@ from maple_rl.bench.learner import run_learner_bench
 
 def test_learner_bench_reports_rates_for_both_learners(monkeypatch):
     monkeypatch.setattr(learner_bench, "WARMUP_UPDATES", 1)  # keep the test to a few seconds
-    args = argparse.Namespace(device="cpu", precision="auto", updates=2, seed=0, json=True, threads=2)
-    result = run_learner_bench(args)
+    result = run_learner_bench(_args(threads=2))
     assert result["threads"] == 2
     assert result["optimized_updates_per_s"] > 0 and result["reference_updates_per_s"] > 0
     expected = result["optimized_updates_per_s"] / result["reference_updates_per_s"]
