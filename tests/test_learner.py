@@ -9,6 +9,7 @@ import pytest
 import torch
 
 from maple_rl.learner import Batch, HybridSAC, ReplayBuffer, SACConfig, UpdateNoise, networks
+from maple_rl.learner.kernels import relu_backward_, relu_mask_row
 from maple_rl.learner.networks import StackedMLP, StackedMLPFunction, split_gaussian, tanh_gaussian_log_prob
 from maple_rl.learner.precision import cpu_has_bf16
 from maple_rl.learner.reference import ReferenceHybridSAC
@@ -280,6 +281,26 @@ def test_frozen_critic_input_gradients_formed_in_forward_match_finite_difference
     x = torch.randn(7, 5, dtype=torch.float64, requires_grad=True)
     assert torch.autograd.gradcheck(lambda x: critic(x, frozen=True), (x,))
     assert all(param.grad is None for param in critic.parameters())
+
+
+def test_bf16_relu_backward_kernels_equal_torchs_threshold_backward():
+    # The numba passes on raw bf16 bits against torch's kernels (the fallback for other layouts).
+    torch.manual_seed(2)
+    activation = torch.randn(300, 40).relu().bfloat16()
+    activation[0, :4] = torch.tensor([-0.0, 0.0, 1e-38, float("nan")])  # signed zero, subnormal, NaN
+    grad = torch.randn(300, 40).bfloat16()
+    expected = torch.ops.aten.threshold_backward(grad, activation, 0)
+    bias_grad = torch.full((40,), 7.0)
+    masked = relu_backward_(grad.clone(), activation, bias_grad)
+    assert torch.equal(masked, expected)
+    torch.testing.assert_close(bias_grad, expected.float().sum(0), rtol=1e-6, atol=1e-5)
+    assert torch.equal(relu_backward_(grad.clone(), activation), expected)
+    strided = relu_backward_(grad.T.contiguous().T, activation)  # not contiguous: torch's kernel
+    assert torch.equal(strided, expected)
+    row = torch.randn(40).bfloat16()
+    row_expected = torch.ops.aten.threshold_backward(row.expand(300, 40), activation, 0)
+    assert torch.equal(relu_mask_row(activation, row), row_expected)
+    assert torch.equal(relu_mask_row(activation.float(), row.float()), row_expected.float())
 
 
 @pytest.mark.skipif(not cpu_has_bf16() or len(os.sched_getaffinity(0)) < 2, reason="needs bf16 and 2 CPUs")

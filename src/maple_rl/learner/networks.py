@@ -7,6 +7,8 @@ import math
 import torch
 from torch import Tensor, nn
 
+from maple_rl.learner.kernels import relu_backward_, relu_mask_row
+
 LOGIT_LIMIT = 10.0  # task-policy logits are clamped to +-10
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
 HALF_LOG_TWO_PI = 0.5 * math.log(2.0 * math.pi)
@@ -39,9 +41,9 @@ class StackedMLPFunction(torch.autograd.Function):
     """All members of a StackedMLP as one autograd node with a hand-written backward.
 
     Forward keeps each layer's input (post-ReLU activations, in the compute dtype); backward masks the
-    incoming gradient with it (threshold_backward: one pass, no separate ReLU backward), forms weight
-    gradients with one matmul per layer and bias gradients as sums (bf16 sums accumulate in fp32). Only
-    what is needed is computed: no weight gradients for frozen weights, no input gradient for data.
+    incoming gradient with it and sums it into the bias gradient in one pass (`kernels.relu_backward_`;
+    fp32 sums), and forms weight gradients with one matmul per layer. Only what is needed is computed:
+    no weight gradients for frozen weights, no input gradient for data.
     """
 
     @staticmethod
@@ -77,15 +79,15 @@ class StackedMLPFunction(torch.autograd.Function):
         grad_x = []
         for m in range(len(weights[0])):
             g = grad_out[m].to(weights[0].dtype)
+            if need_b[-1]:
+                grad_b[-1][m, 0] = grad_out[m].sum(0)
             for layer in range(num_layers - 1, lowest - 1, -1):
                 h_in = inputs[m * num_layers + layer]
                 if need_w[layer]:
                     grad_w[layer][m] = torch.mm(h_in.T, g)
-                if need_b[layer]:
-                    grad_b[layer][m, 0] = g.sum(0)
                 if layer > lowest:  # h_in > 0 is where the ReLU below passed the gradient
-                    g = torch.mm(g, weights[layer][m].T)
-                    g = torch.ops.aten.threshold_backward.grad_input(g, h_in, 0, grad_input=g)
+                    bias_grad = grad_b[layer - 1][m, 0] if need_b[layer - 1] else None
+                    g = relu_backward_(torch.mm(g, weights[layer][m].T), h_in, bias_grad)
                 elif need_x:
                     grad_x.append(torch.mm(g, weights[0][m].T))
         x_grad = None
@@ -118,10 +120,11 @@ class FrozenScalarMLPFunction(torch.autograd.Function):
                     relu = layer < num_layers - 1
                     h.append(linear(h[layer], weights[layer][m].T, biases[layer][m, 0], relu))
                 out[m, start : start + CHUNK_ROWS] = h[-1]
-                g = weights[-1][m].T.expand(len(h[0]), -1)  # d out / d h[L-1]
+                g = relu_mask_row(h[-2], weights[-1][m, :, 0])  # d out / d (layer L-2's pre-ReLU output)
                 for layer in range(num_layers - 2, -1, -1):
-                    g = torch.ops.aten.threshold_backward(g, h[layer + 1], 0)
                     g = torch.mm(g, weights[layer][m].T)
+                    if layer > 0:
+                        g = relu_backward_(g, h[layer])
                 input_grad[m, start : start + CHUNK_ROWS] = g
         ctx.save_for_backward(input_grad)
         return out

@@ -1,0 +1,88 @@
+"""The ReLU backward of the stacked MLPs as single fused passes over bf16 (numba), with torch as fallback.
+
+torch's bf16 elementwise kernels are slow on the CPU: masking a (1024, 256) gradient with
+`threshold_backward` takes 70-160 us, and summing it into a bias gradient another 15-50 us, against
+about 20 us for a copy of the same tensor. Masking is a comparison of 16-bit patterns, so these
+kernels do it on the raw bits and add the bias gradient's fp32 column sums in the same pass (about
+20 us masked, 30 us with the sums). Other dtypes and devices use torch's kernels: same values,
+the column sums in another order.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import torch
+from torch import Tensor
+
+MAGNITUDE_BITS = 0x7FFF  # a bf16 is +-0 exactly when these bits are clear
+NO_SUMS = np.empty(0, np.float32)  # mask_in_place's column_sums when no bias gradient is wanted
+
+
+@functools.cache
+def _numba_kernels() -> tuple:
+    """(mask_in_place, mask_row), compiled on first use (cached on disk by numba)."""
+    import numba
+
+    @numba.njit(cache=True, nogil=True, boundscheck=False)
+    def mask_in_place(grad: np.ndarray, activation: np.ndarray, column_sums: np.ndarray) -> None:
+        rows, cols = grad.shape
+        if len(column_sums) == 0:
+            for r in range(rows):
+                for c in range(cols):
+                    if not activation[r, c] & MAGNITUDE_BITS:
+                        grad[r, c] = 0
+            return
+        bits = np.empty(cols, np.uint32)  # one row's masked values as fp32 bit patterns
+        values = bits.view(np.float32)
+        column_sums[:] = 0.0
+        for r in range(rows):
+            for c in range(cols):
+                kept = grad[r, c] if activation[r, c] & MAGNITUDE_BITS else np.uint16(0)
+                grad[r, c] = kept
+                bits[c] = np.uint32(kept) << np.uint32(16)  # bf16 -> fp32 is a 16-bit shift
+            for c in range(cols):
+                column_sums[c] += values[c]
+
+    @numba.njit(cache=True, nogil=True, boundscheck=False)
+    def mask_row(out: np.ndarray, activation: np.ndarray, row: np.ndarray) -> None:
+        rows, cols = out.shape
+        for r in range(rows):
+            for c in range(cols):
+                out[r, c] = row[c] if activation[r, c] & MAGNITUDE_BITS else np.uint16(0)
+
+    return mask_in_place, mask_row
+
+
+def _bits(tensor: Tensor) -> np.ndarray:
+    return tensor.view(torch.uint16).numpy()
+
+
+def _fused(*tensors: Tensor) -> bool:
+    """Whether the numba kernels apply: contiguous bf16 CPU matrices."""
+    return all(t.device.type == "cpu" and t.dtype == torch.bfloat16 and t.is_contiguous() for t in tensors)
+
+
+def relu_backward_(grad: Tensor, activation: Tensor, bias_grad: Tensor | None = None) -> Tensor:
+    """Zero `grad` (B, n) in place where the post-ReLU `activation` is 0; if given, write the result's
+    column sums to `bias_grad` (n,), fp32. Returns `grad`."""
+    if _fused(grad, activation) and (bias_grad is None or bias_grad.is_contiguous()):
+        mask_in_place, _ = _numba_kernels()
+        sums = NO_SUMS if bias_grad is None else bias_grad.numpy()
+        mask_in_place(_bits(grad), _bits(activation), sums)
+        return grad
+    torch.ops.aten.threshold_backward.grad_input(grad, activation, 0, grad_input=grad)
+    if bias_grad is not None:
+        bias_grad.copy_(grad.sum(0, dtype=torch.float32))
+    return grad
+
+
+def relu_mask_row(activation: Tensor, row: Tensor) -> Tensor:
+    """(B, n): `row` (n,) where the post-ReLU `activation` (B, n) is positive, else 0."""
+    if _fused(activation, row):
+        _, mask_row = _numba_kernels()
+        out = torch.empty_like(activation)
+        mask_row(_bits(out), _bits(activation), _bits(row))
+        return out
+    return torch.ops.aten.threshold_backward(row.expand_as(activation), activation, 0)
