@@ -12,7 +12,7 @@ from maple_rl.learner.kernels import relu_backward_, relu_mask_row
 LOGIT_LIMIT = 10.0  # task-policy logits are clamped to +-10
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
 HALF_LOG_TWO_PI = 0.5 * math.log(2.0 * math.pi)
-ONEDNN_DTYPES = (torch.float32, torch.bfloat16)
+FP32_ONEDNN_MIN_ROWS = 256  # fewer fp32 rows go through addmm (see `linear`)
 CHUNK_ROWS = 2560  # frozen-critic rows per chunk: fewer, larger calls are faster (per-call cost dominates)
 
 
@@ -21,11 +21,14 @@ def linear(x: Tensor, weight_t: Tensor, bias: Tensor, relu: bool) -> Tensor:
 
     On the project CPUs a separate bias or ReLU pass over a (5120, 256) activation costs about as much
     as the bf16 matmul that produced it; oneDNN applies both while the output tile is in registers.
+    In fp32 on fewer rows (acting, small batches) oneDNN's per-call setup dominates: 60-80 us for one
+    row against 7-14 us for addmm.
     """
-    fused = x.device.type == "cpu" and x.dtype in ONEDNN_DTYPES and torch.backends.mkldnn.is_available()
-    if fused and not torch.compiler.is_compiling():  # under torch.compile, inductor picks the kernels
+    cpu = x.device.type == "cpu" and torch.backends.mkldnn.is_available()
+    fast_dtype = x.dtype == torch.bfloat16 or (x.dtype == torch.float32 and len(x) >= FP32_ONEDNN_MIN_ROWS)
+    if cpu and fast_dtype and not torch.compiler.is_compiling():  # under torch.compile, inductor decides
         return torch.ops.mkldnn._linear_pointwise(x, weight_t, bias, "relu" if relu else "none", [], "")
-    out = nn.functional.linear(x, weight_t, bias)
+    out = torch.addmm(bias, x, weight_t.T)
     return out.relu_() if relu else out
 
 
@@ -173,6 +176,9 @@ class StackedMLP(nn.Module):
 
     def forward(self, x: Tensor, frozen: bool = False, dtype: torch.dtype | None = None) -> Tensor:
         """(n, B, out) for x of shape (B, in) (shared) or (n, B, in); frozen: no weight gradients."""
+        if not torch.is_grad_enabled():  # no autograd node to build: the members one after another
+            members = range(len(self.weights[0]))
+            return torch.stack([self.forward_member(m, x if x.dim() == 2 else x[m], dtype) for m in members])
         params = [*self.weights, *self.biases]
         dtype = dtype or self.compute_dtype
         if not frozen:
@@ -183,13 +189,14 @@ class StackedMLP(nn.Module):
         return StackedMLPFunction.apply(x, dtype, *params)
 
     @torch.no_grad()
-    def forward_member(self, member: int, x: Tensor) -> Tensor:
-        """(B, out) fp32: member `member` alone on x of shape (B, in), without gradients."""
-        h, last = x.to(self.compute_dtype), len(self.weights) - 1
+    def forward_member(self, member: int, x: Tensor, dtype: torch.dtype | None = None) -> Tensor:
+        """(B, out) in the weights' dtype: member `member` alone on x (B, in), without gradients,
+        computed in `dtype` (by default the compute dtype)."""
+        dtype, last = dtype or self.compute_dtype, len(self.weights) - 1
+        h = x.to(dtype)
         for layer, (weight, bias) in enumerate(zip(self.weights, self.biases, strict=True)):
-            weight_t, bias = weight[member].T.to(self.compute_dtype), bias[member, 0].to(self.compute_dtype)
-            h = linear(h, weight_t, bias, relu=layer < last)
-        return h.float()
+            h = linear(h, weight[member].T.to(dtype), bias[member, 0].to(dtype), relu=layer < last)
+        return h.to(weight.dtype)
 
 
 def split_gaussian(output: Tensor) -> tuple[Tensor, Tensor]:

@@ -163,9 +163,12 @@ class HybridSAC:
             k = probs.argmax(dim=-1)
         else:
             k = torch.multinomial(probs, 1, generator=self.generator).squeeze(-1)
-        mean, log_std = split_gaussian(self.param_policy(obs_t, dtype=torch.float32))
-        rows = torch.arange(len(obs_t), device=self.device)
-        mean, log_std = mean[k, rows], log_std[k, rows]
+        if single:  # only the chosen head
+            mean, log_std = split_gaussian(self.param_policy.forward_member(int(k[0]), obs_t, torch.float32))
+        else:
+            mean, log_std = split_gaussian(self.param_policy(obs_t, dtype=torch.float32))
+            rows = torch.arange(len(obs_t), device=self.device)
+            mean, log_std = mean[k, rows], log_std[k, rows]
         if not deterministic:
             mean = mean + log_std.exp() * torch.randn(
                 mean.shape, device=self.device, generator=self.generator
