@@ -1,4 +1,4 @@
-"""The learner: hybrid SAC (networks, losses, updates) and the replay buffer; torch and numpy only."""
+"""The learner: hybrid SAC (networks, losses, updates) and the replay buffer; torch, numpy and numba only."""
 
 from maple_rl.learner.config import SACConfig
 from maple_rl.learner.replay import Batch, ReplayBuffer
