@@ -243,6 +243,11 @@ def test_act_shapes_and_deterministic_choice():
     np.testing.assert_array_equal(k, probs.argmax(axis=1))
     mean, _ = split_gaussian(agent.param_policy(torch.as_tensor(obs, dtype=torch.float32)))
     np.testing.assert_allclose(x, torch.tanh(mean[k, np.arange(6)]).detach().numpy(), rtol=1e-6)
+    for row in range(6):  # one observation runs only its chosen head: the same action as in a batch
+        k_row, x_row, probs_row = agent.act(obs[row], deterministic=True)
+        assert k_row == k[row]
+        np.testing.assert_allclose(x_row, x[row], rtol=1e-5, atol=1e-8)  # 1 row vs 6: other kernels
+        np.testing.assert_allclose(probs_row, probs[row], rtol=1e-5)
     _, x_sampled, _ = agent.act(obs)
     assert np.abs(x_sampled).max() <= 1.0 and not np.allclose(x_sampled, x)
     with pytest.raises(ValueError, match="obs of shape"):
