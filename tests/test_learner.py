@@ -14,7 +14,7 @@ from maple_rl.learner.networks import StackedMLP, StackedMLPFunction, split_gaus
 from maple_rl.learner.precision import cpu_has_bf16
 from maple_rl.learner.reference import ReferenceHybridSAC
 from maple_rl.learner.sac import LOSS_KEYS
-from maple_rl.learner.threads import resolve_threads, update_is_thread_invariant
+from maple_rl.learner.threads import one_thread, resolve_threads, update_is_thread_invariant
 
 OBS_DIM, K, P, BATCH = 21, 5, 7, 256  # MAPLE's Lift sizes, a smaller batch and width for speed
 NETWORK_LOSSES = {
@@ -25,7 +25,7 @@ NETWORK_LOSSES = {
 
 
 @pytest.fixture(autouse=True)
-def one_thread():
+def single_torch_thread():
     torch.set_num_threads(1)
 
 
@@ -316,6 +316,24 @@ def test_bf16_update_is_bit_identical_at_one_and_two_threads():
     assert update_is_thread_invariant(agent, (1, 2))
     assert torch.get_num_threads() == 1 and torch.equal(rng_state, torch.get_rng_state())
     assert all(torch.equal(a, b) for a, b in zip(before, agent.q.parameters(), strict=True))  # untouched
+
+
+def test_acting_runs_on_one_thread_and_restores_the_learners_count(monkeypatch):
+    # Acting between simulator steps must not wake a second thread (5-8 ms a matmul on a busy CPU).
+    agent = make_agent("fp32")
+    seen = []
+    monkeypatch.setattr(agent, "_task_log_probs", lambda *a: seen.append(torch.get_num_threads()) or 1 / 0)
+    previous = torch.get_num_threads()
+    try:
+        torch.set_num_threads(2)
+        with pytest.raises(ZeroDivisionError):
+            agent.act(np.zeros(OBS_DIM, np.float32))
+        assert seen == [1] and torch.get_num_threads() == 2  # restored after an error too
+        with one_thread():
+            assert torch.get_num_threads() == 1
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(previous)
 
 
 def test_auto_threads_follow_the_cpus_this_process_may_use():

@@ -25,6 +25,7 @@ from maple_rl.learner.config import SACConfig, entropy_targets
 from maple_rl.learner.networks import LOGIT_LIMIT, StackedMLP, split_gaussian, tanh_gaussian_log_prob
 from maple_rl.learner.precision import use_bf16
 from maple_rl.learner.replay import Batch
+from maple_rl.learner.threads import one_thread
 
 LOSS_KEYS = ("q1_loss", "q2_loss", "policy_loss", "alpha_s_loss", "alpha_p_loss")
 BF16_SEGMENT_ROWS = 64
@@ -143,12 +144,14 @@ class HybridSAC:
 
     # ---------------------------------------------------------------- acting
     @torch.no_grad()
+    @one_thread()
     def act(
         self, obs: np.ndarray, deterministic: bool = False
     ) -> tuple[int | np.ndarray, np.ndarray, np.ndarray]:
         """(k, x, probs) for obs of shape (obs_dim,), or batched (N,), (N, P), (N, K) for (N, obs_dim).
 
         Stochastic: k ~ pi(. | s), x ~ pi_p(. | s, k). Deterministic: argmax primitive, tanh(mean).
+        Runs on one torch thread (`threads.one_thread`).
         """
         obs_t = torch.as_tensor(np.asarray(obs, np.float32), device=self.device)
         single = obs_t.dim() == 1

@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import os
+from collections.abc import Iterator
+from typing import TYPE_CHECKING
 
 import torch
 
 from maple_rl.learner.replay import Batch
-from maple_rl.learner.sac import HybridSAC, UpdateNoise
+
+if TYPE_CHECKING:
+    from maple_rl.learner.sac import HybridSAC
 
 # Two threads make a MAPLE-sized update about 1.3x faster than one on the project's 2-CPU machines
 # (docs/performance.md); more threads were never measured there, so "auto" stops at two.
@@ -35,6 +40,22 @@ def set_threads(count: int) -> None:
         torch.set_num_threads(count)
 
 
+@contextlib.contextmanager
+def one_thread() -> Iterator[None]:
+    """torch on one thread inside the block; the previous count is restored after it.
+
+    Acting runs a few tiny matmuls between simulator steps. With two threads each of them wakes the
+    second thread, and where the other CPU is busy (another run, the pipelined collector's CPU) that
+    thread waits for it: 5-8 ms per matmul instead of about 30 us, measured on the project machines.
+    """
+    previous = torch.get_num_threads()
+    set_threads(1)
+    try:
+        yield
+    finally:
+        set_threads(previous)
+
+
 def update_is_thread_invariant(agent: HybridSAC, thread_counts: tuple[int, ...]) -> bool:
     """Whether one update of `agent` gives bit-identical weights at each of these thread counts.
 
@@ -42,6 +63,8 @@ def update_is_thread_invariant(agent: HybridSAC, thread_counts: tuple[int, ...])
     agent's sizes: whether a kernel splits its sums differently with more threads depends on shapes,
     not values. On the project CPUs the bf16 update is invariant at 1 and 2 threads, the fp32 one not.
     """
+    from maple_rl.learner.sac import UpdateNoise  # sac imports this module
+
     generator = torch.Generator(device=agent.device).manual_seed(0)
     size = agent.config.batch_size
     obs_dim, num_primitives, param_dim = agent.obs_dim, agent.num_primitives, agent.param_dim
