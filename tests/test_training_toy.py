@@ -26,6 +26,7 @@ TOY_CONFIG = {
     "sac.tau": "0.01",
     "sac.entropy_switch_epoch": "-1",
     "sac.precision": "fp32",
+    "torch_threads": "1",  # a one-CPU budget: on a loaded machine two threads burn CPU waiting
     "seed": "0",
 }
 
