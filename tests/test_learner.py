@@ -9,8 +9,14 @@ import pytest
 import torch
 
 from maple_rl.learner import Batch, HybridSAC, ReplayBuffer, SACConfig, UpdateNoise, networks
-from maple_rl.learner.kernels import relu_backward_, relu_mask_row
-from maple_rl.learner.networks import StackedMLP, StackedMLPFunction, split_gaussian, tanh_gaussian_log_prob
+from maple_rl.learner.kernels import relu_backward_, scalar_output_and_relu_mask
+from maple_rl.learner.networks import (
+    MemberWeights,
+    StackedMLP,
+    StackedMLPFunction,
+    split_gaussian,
+    tanh_gaussian_log_prob,
+)
 from maple_rl.learner.precision import cpu_has_bf16
 from maple_rl.learner.reference import ReferenceHybridSAC
 from maple_rl.learner.sac import LOSS_KEYS
@@ -271,7 +277,7 @@ def test_stacked_mlp_hand_written_backward_matches_finite_differences(shared_inp
     shape = (6, 5) if shared_input else (3, 6, 5)
     x = torch.randn(*shape, dtype=torch.float64, requires_grad=True)
     params = list(net.parameters())
-    apply = lambda x, *ps: StackedMLPFunction.apply(x, torch.float64, *ps)  # noqa: E731
+    apply = lambda x, *ps: StackedMLPFunction.apply(x, MemberWeights(ps, torch.float64), *ps)  # noqa: E731
     assert torch.autograd.gradcheck(apply, (x, *params))
     assert torch.autograd.gradcheck(apply, (x.detach(), *params))
     assert torch.autograd.gradcheck(apply, (x, *[p.detach() for p in params]))
@@ -302,10 +308,13 @@ def test_bf16_relu_backward_kernels_equal_torchs_threshold_backward():
     assert torch.equal(relu_backward_(grad.clone(), activation), expected)
     strided = relu_backward_(grad.T.contiguous().T, activation)  # not contiguous: torch's kernel
     assert torch.equal(strided, expected)
-    row = torch.randn(40).bfloat16()
+    row, bias = torch.randn(40).bfloat16(), torch.tensor([0.25]).bfloat16()
     row_expected = torch.ops.aten.threshold_backward(row.expand(300, 40), activation, 0)
-    assert torch.equal(relu_mask_row(activation, row), row_expected)
-    assert torch.equal(relu_mask_row(activation.float(), row.float()), row_expected.float())
+    out_expected = activation[1:].double() @ row.double() + 0.25  # row 0 holds the NaN
+    for dtype in (torch.bfloat16, torch.float32):  # the numba pass and torch's kernels
+        out, mask = scalar_output_and_relu_mask(activation.to(dtype), row.to(dtype), bias.to(dtype))
+        assert torch.equal(mask, row_expected.to(dtype)) and out.dtype == torch.float32
+        torch.testing.assert_close(out[1:].double(), out_expected, rtol=1e-5, atol=1e-5)
 
 
 @pytest.mark.skipif(not cpu_has_bf16() or len(os.sched_getaffinity(0)) < 2, reason="needs bf16 and 2 CPUs")

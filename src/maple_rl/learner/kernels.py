@@ -22,7 +22,7 @@ NO_SUMS = np.empty(0, np.float32)  # mask_in_place's column_sums when no bias gr
 
 @functools.cache
 def _numba_kernels() -> tuple:
-    """(mask_in_place, mask_row), compiled on first use (cached on disk by numba)."""
+    """(mask_in_place, output_and_mask), compiled on first use (cached on disk by numba)."""
     import numba
 
     @numba.njit(cache=True, nogil=True, boundscheck=False)
@@ -45,14 +45,25 @@ def _numba_kernels() -> tuple:
             for c in range(cols):
                 column_sums[c] += values[c]
 
-    @numba.njit(cache=True, nogil=True, boundscheck=False)
-    def mask_row(out: np.ndarray, activation: np.ndarray, row: np.ndarray) -> None:
-        rows, cols = out.shape
+    @numba.njit(cache=True, nogil=True, boundscheck=False, fastmath=True)
+    def output_and_mask(
+        activation: np.ndarray, weight: np.ndarray, bias: float, out: np.ndarray, mask: np.ndarray
+    ) -> None:
+        rows, cols = activation.shape
+        bits = np.empty(cols, np.uint32)  # one row's activations as fp32 bit patterns
+        values = bits.view(np.float32)
+        weight_f32 = (weight.astype(np.uint32) << np.uint32(16)).view(np.float32)
         for r in range(rows):
             for c in range(cols):
-                out[r, c] = row[c] if activation[r, c] & MAGNITUDE_BITS else np.uint16(0)
+                a = activation[r, c]
+                mask[r, c] = weight[c] if a & MAGNITUDE_BITS else np.uint16(0)
+                bits[c] = np.uint32(a) << np.uint32(16)
+            total = np.float32(bias)
+            for c in range(cols):  # fastmath: a vectorised sum, in a fixed order
+                total += values[c] * weight_f32[c]
+            out[r] = total
 
-    return mask_in_place, mask_row
+    return mask_in_place, output_and_mask
 
 
 def _bits(tensor: Tensor) -> np.ndarray:
@@ -78,11 +89,16 @@ def relu_backward_(grad: Tensor, activation: Tensor, bias_grad: Tensor | None = 
     return grad
 
 
-def relu_mask_row(activation: Tensor, row: Tensor) -> Tensor:
-    """(B, n): `row` (n,) where the post-ReLU `activation` (B, n) is positive, else 0."""
-    if _fused(activation, row):
-        _, mask_row = _numba_kernels()
-        out = torch.empty_like(activation)
-        mask_row(_bits(out), _bits(activation), _bits(row))
-        return out
-    return torch.ops.aten.threshold_backward(row.expand_as(activation), activation, 0)
+def scalar_output_and_relu_mask(activation: Tensor, weight: Tensor, bias: Tensor) -> tuple[Tensor, Tensor]:
+    """A one-output last layer and its input gradient's pattern in one pass over `activation` (B, n):
+    (activation @ weight + bias as (B,), at least fp32, and (B, n) `weight` (n,) where the post-ReLU
+    activation is positive, else 0). The bf16 kernel accumulates in fp32 and does not round to bf16."""
+    if _fused(activation, weight) and bias.numel() == 1:
+        _, output_and_mask = _numba_kernels()
+        out = torch.empty(len(activation), device=activation.device)
+        mask = torch.empty_like(activation)
+        output_and_mask(_bits(activation), _bits(weight), float(bias), out.numpy(), _bits(mask))
+        return out, mask
+    dtype = torch.promote_types(activation.dtype, torch.float32)
+    out = torch.addmv(bias.to(dtype), activation.to(dtype), weight.to(dtype))
+    return out, torch.ops.aten.threshold_backward(weight.expand_as(activation), activation, 0)

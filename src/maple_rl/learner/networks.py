@@ -3,17 +3,18 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import torch
 from torch import Tensor, nn
 
-from maple_rl.learner.kernels import relu_backward_, relu_mask_row
+from maple_rl.learner.kernels import relu_backward_, scalar_output_and_relu_mask
 
 LOGIT_LIMIT = 10.0  # task-policy logits are clamped to +-10
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
 HALF_LOG_TWO_PI = 0.5 * math.log(2.0 * math.pi)
 FP32_ONEDNN_MIN_ROWS = 256  # fewer fp32 rows go through addmm (see `linear`)
-CHUNK_ROWS = 2560  # frozen-critic rows per chunk: fewer, larger calls are faster (per-call cost dominates)
+CHUNK_ROWS = 5120  # frozen-critic rows per chunk: fewer, larger calls are faster (per-call cost dominates)
 
 
 def linear(x: Tensor, weight_t: Tensor, bias: Tensor, relu: bool) -> Tensor:
@@ -32,12 +33,22 @@ def linear(x: Tensor, weight_t: Tensor, bias: Tensor, relu: bool) -> Tensor:
     return out.relu_() if relu else out
 
 
-def split_params(params: tuple[Tensor, ...], dtype: torch.dtype) -> tuple[list[Tensor], list[Tensor]]:
-    """(weights (n, in, out), biases (n, 1, out)) of a StackedMLP's parameter tuple, in `dtype`."""
-    num_layers = len(params) // 2
-    return [p.detach().to(dtype) for p in params[:num_layers]], [
-        p.detach().to(dtype) for p in params[num_layers:]
-    ]
+class MemberWeights:
+    """A StackedMLP's parameters in one compute dtype, stacked and cut into per-member matrices.
+
+    `stacked[layer]` holds all members' (n, in, out) weights, `w[layer][m]` member m's (in, out) slice,
+    `w_t[layer][m]` its (out, in) transpose (a view), `b[layer][m]` its (out,) bias. StackedMLP builds
+    one per dtype and weight version and reuses it, so an update converts and slices each weight once,
+    not once per call (the casts and views cost about 2 ms of an update's 30 on the project CPUs).
+    """
+
+    def __init__(self, params: Sequence[Tensor], dtype: torch.dtype) -> None:
+        num_layers = len(params) // 2
+        self.dtype, self.num_layers, self.num_members = dtype, num_layers, len(params[0])
+        self.stacked = [p.detach().to(dtype) for p in params[:num_layers]]  # (n, in, out) per layer
+        self.w = [w.unbind(0) for w in self.stacked]
+        self.w_t = [[w.T for w in layer] for layer in self.w]
+        self.b = [p.detach()[:, 0].to(dtype).unbind(0) for p in params[num_layers:]]
 
 
 class StackedMLPFunction(torch.autograd.Function):
@@ -50,53 +61,56 @@ class StackedMLPFunction(torch.autograd.Function):
     """
 
     @staticmethod
-    def forward(ctx, x: Tensor, dtype: torch.dtype, *params: Tensor) -> Tensor:
-        weights, biases = split_params(params, dtype)
-        num_layers, shared = len(weights), x.dim() == 2
-        x_c = x.detach().to(dtype)
+    def forward(ctx, x: Tensor, mw: MemberWeights, *params: Tensor) -> Tensor:
+        num_layers, shared = mw.num_layers, x.dim() == 2
+        x_c = x.detach().to(mw.dtype)
         inputs, outputs = [], []  # inputs: every layer's input, member after member
-        for m in range(len(weights[0])):
+        for m in range(mw.num_members):
             h = x_c if shared else x_c[m]
             for layer in range(num_layers):
                 inputs.append(h)
-                h = linear(h, weights[layer][m].T, biases[layer][m, 0], relu=layer < num_layers - 1)
+                h = linear(h, mw.w_t[layer][m], mw.b[layer][m], relu=layer < num_layers - 1)
             outputs.append(h)
-        ctx.save_for_backward(*weights, *inputs)
-        ctx.shared, ctx.x_dtype = shared, x.dtype
+        ctx.save_for_backward(*inputs)
+        ctx.mw, ctx.shared, ctx.x_dtype = mw, shared, x.dtype
         return torch.stack(outputs).to(params[0].dtype)  # fp32 outputs for fp32 weights
 
     @staticmethod
     def backward(ctx, grad_out: Tensor) -> tuple:
-        num_layers = (len(ctx.needs_input_grad) - 2) // 2
-        weights, inputs = ctx.saved_tensors[:num_layers], ctx.saved_tensors[num_layers:]
+        mw, inputs = ctx.mw, ctx.saved_tensors
+        num_layers = mw.num_layers
         need_x, need = ctx.needs_input_grad[0], ctx.needs_input_grad[2:]
         need_w, need_b = need[:num_layers], need[num_layers:]
         needed = [layer for layer in range(num_layers) if need_w[layer] or need_b[layer]]
         lowest = 0 if need_x else min(needed, default=num_layers)
         device = grad_out.device
-        grad_w = [torch.empty(w.shape, device=device) if need_w[i] else None for i, w in enumerate(weights)]
+        shapes = [(mw.num_members, *w[0].shape) for w in mw.w]
+        grad_w = [torch.empty(shape, device=device) if need_w[i] else None for i, shape in enumerate(shapes)]
+        grad_w_members = [g.unbind(0) if g is not None else None for g in grad_w]
         grad_b = [
-            torch.empty(len(w), 1, w.shape[2], device=device) if need_b[i] else None
-            for i, w in enumerate(weights)
+            torch.empty(n, 1, d_out, device=device) if need_b[i] else None
+            for i, (n, _, d_out) in enumerate(shapes)
         ]
-        grad_x = []
-        for m in range(len(weights[0])):
-            g = grad_out[m].to(weights[0].dtype)
-            if need_b[-1]:
-                grad_b[-1][m, 0] = grad_out[m].sum(0)
-            for layer in range(num_layers - 1, lowest - 1, -1):
-                h_in = inputs[m * num_layers + layer]
-                if need_w[layer]:
-                    grad_w[layer][m] = torch.mm(h_in.T, g)
-                if layer > lowest:  # h_in > 0 is where the ReLU below passed the gradient
-                    bias_grad = grad_b[layer - 1][m, 0] if need_b[layer - 1] else None
-                    g = relu_backward_(torch.mm(g, weights[layer][m].T), h_in, bias_grad)
-                elif need_x:
-                    grad_x.append(torch.mm(g, weights[0][m].T))
+        grad_b_rows = [g[:, 0].unbind(0) if g is not None else None for g in grad_b]
+        g = grad_out.to(mw.dtype).contiguous()  # (n, B, out): layer after layer, all members per matmul
+        if need_b[-1]:
+            for m in range(mw.num_members):
+                grad_b_rows[-1][m].copy_(grad_out[m].sum(0))
         x_grad = None
-        if need_x:
-            x_grad = torch.stack(grad_x)
-            x_grad = (x_grad.sum(0) if ctx.shared else x_grad).to(ctx.x_dtype)
+        for layer in range(num_layers - 1, lowest - 1, -1):
+            h_in = [inputs[m * num_layers + layer] for m in range(mw.num_members)]
+            if need_w[layer]:
+                for m in range(mw.num_members):
+                    grad_w_members[layer][m].copy_(torch.mm(h_in[m].T, g[m]))
+            if layer == lowest and not need_x:
+                break
+            g = torch.bmm(g, mw.stacked[layer].transpose(1, 2))  # the members' input gradients at once
+            if layer > lowest:  # h_in > 0 is where the ReLU below passed the gradient
+                for m in range(mw.num_members):
+                    bias_grad = grad_b_rows[layer - 1][m] if need_b[layer - 1] else None
+                    relu_backward_(g[m], h_in[m], bias_grad)
+            else:
+                x_grad = (g.sum(0) if ctx.shared else g).to(ctx.x_dtype)
         return (x_grad, None, *grad_w, *grad_b)
 
 
@@ -111,21 +125,21 @@ class FrozenScalarMLPFunction(torch.autograd.Function):
     """
 
     @staticmethod
-    def forward(ctx, x: Tensor, dtype: torch.dtype, *params: Tensor) -> Tensor:
-        weights, biases = split_params(params, dtype)
-        num_layers, x_c = len(weights), x.detach().to(dtype)
-        out = torch.empty(len(weights[0]), len(x), 1, dtype=params[0].dtype, device=x.device)
-        input_grad = torch.empty(len(weights[0]), *x.shape, dtype=x.dtype, device=x.device)
-        for m in range(len(weights[0])):
+    def forward(ctx, x: Tensor, mw: MemberWeights, *params: Tensor) -> Tensor:
+        num_layers, x_c = mw.num_layers, x.detach().to(mw.dtype)
+        out = torch.empty(mw.num_members, len(x), 1, dtype=params[0].dtype, device=x.device)
+        input_grad = torch.empty(mw.num_members, *x.shape, dtype=x.dtype, device=x.device)
+        for m in range(mw.num_members):
             for start in range(0, len(x), CHUNK_ROWS):
                 h = [x_c[start : start + CHUNK_ROWS]]  # h[l]: the input of layer l
-                for layer in range(num_layers):
-                    relu = layer < num_layers - 1
-                    h.append(linear(h[layer], weights[layer][m].T, biases[layer][m, 0], relu))
-                out[m, start : start + CHUNK_ROWS] = h[-1]
-                g = relu_mask_row(h[-2], weights[-1][m, :, 0])  # d out / d (layer L-2's pre-ReLU output)
+                for layer in range(num_layers - 1):
+                    h.append(linear(h[layer], mw.w_t[layer][m], mw.b[layer][m], relu=True))
+                # The output and d out / d (layer L-2's pre-ReLU output), in one pass over h[-1].
+                out[m, start : start + CHUNK_ROWS, 0], g = scalar_output_and_relu_mask(
+                    h[-1], mw.w_t[-1][m][0], mw.b[-1][m]
+                )
                 for layer in range(num_layers - 2, -1, -1):
-                    g = torch.mm(g, weights[layer][m].T)
+                    g = torch.mm(g, mw.w_t[layer][m])
                     if layer > 0:
                         g = relu_backward_(g, h[layer])
                 input_grad[m, start : start + CHUNK_ROWS] = g
@@ -161,6 +175,8 @@ class StackedMLP(nn.Module):
     ) -> None:
         super().__init__()
         self.compute_dtype = compute_dtype
+        self._member_weights: dict[torch.dtype, tuple[tuple, MemberWeights]] = {}
+        self._weight_updates = 0
         sizes = [in_dim] + [hidden_size] * num_layers + [out_dim]
         self.weights = nn.ParameterList()
         self.biases = nn.ParameterList()
@@ -180,23 +196,41 @@ class StackedMLP(nn.Module):
             members = range(len(self.weights[0]))
             return torch.stack([self.forward_member(m, x if x.dim() == 2 else x[m], dtype) for m in members])
         params = [*self.weights, *self.biases]
-        dtype = dtype or self.compute_dtype
+        mw = self.member_weights(dtype)
         if not frozen:
-            return StackedMLPFunction.apply(x, dtype, *params)
+            return StackedMLPFunction.apply(x, mw, *params)
         params = [p.detach() for p in params]
         if x.dim() == 2 and x.requires_grad and self.weights[-1].shape[-1] == 1:
-            return FrozenScalarMLPFunction.apply(x, dtype, *params)
-        return StackedMLPFunction.apply(x, dtype, *params)
+            return FrozenScalarMLPFunction.apply(x, mw, *params)
+        return StackedMLPFunction.apply(x, mw, *params)
 
     @torch.no_grad()
     def forward_member(self, member: int, x: Tensor, dtype: torch.dtype | None = None) -> Tensor:
         """(B, out) in the weights' dtype: member `member` alone on x (B, in), without gradients,
         computed in `dtype` (by default the compute dtype)."""
-        dtype, last = dtype or self.compute_dtype, len(self.weights) - 1
-        h = x.to(dtype)
-        for layer, (weight, bias) in enumerate(zip(self.weights, self.biases, strict=True)):
-            h = linear(h, weight[member].T.to(dtype), bias[member, 0].to(dtype), relu=layer < last)
-        return h.to(weight.dtype)
+        mw = self.member_weights(dtype)
+        h = x.to(mw.dtype)
+        for layer in range(mw.num_layers):
+            h = linear(h, mw.w_t[layer][member], mw.b[layer][member], relu=layer < mw.num_layers - 1)
+        return h.to(self.weights[0].dtype)
+
+    def member_weights(self, dtype: torch.dtype | None = None) -> MemberWeights:
+        """The parameters in `dtype` (default: the compute dtype) cut per member, rebuilt only when a
+        parameter changed: an in-place op bumps its version counter, and `weights_changed` covers
+        the fused optimizers, which do not."""
+        dtype = dtype or self.compute_dtype
+        params = [*self.weights, *self.biases]
+        if torch.compiler.is_compiling():  # inductor traces the casts and slices itself
+            return MemberWeights(params, dtype)
+        key = (self._weight_updates, *(p._version for p in params), *(p.data_ptr() for p in params))
+        cached = self._member_weights.get(dtype)
+        if cached is None or cached[0] != key:
+            cached = self._member_weights[dtype] = (key, MemberWeights(params, dtype))
+        return cached[1]
+
+    def weights_changed(self) -> None:
+        """Drop the cached `member_weights` (call after an optimizer step that bypasses version counters)."""
+        self._weight_updates += 1
 
 
 def split_gaussian(output: Tensor) -> tuple[Tensor, Tensor]:

@@ -248,6 +248,8 @@ class HybridSAC:
         with torch.no_grad():
             for target, source in zip(self.q_target.parameters(), self.q.parameters(), strict=True):
                 target.lerp_(source, self.config.tau)
+        for network in (self.task_policy, self.param_policy, self.q, self.q_target):
+            network.weights_changed()
         return dict(
             zip(losses, torch.stack([value.detach() for value in losses.values()]).tolist(), strict=True)
         )
