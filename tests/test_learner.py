@@ -1,5 +1,6 @@
 """Hybrid SAC: agreement with the fp32 reference, learning, entropy schedule, K = 1, checkpoints, acting."""
 
+import copy
 import io
 import math
 import os
@@ -265,6 +266,34 @@ def test_bad_config_is_rejected_with_a_clear_message():
         SACConfig(precision="fp16")
     with pytest.raises(ValueError, match="hidden_size"):
         SACConfig(hidden_size=0)
+
+
+def test_cached_compute_weights_follow_every_change_of_the_parameters():
+    # StackedMLP casts its weights once per weight version: a stale cast would silently train on old
+    # weights, so every way the weights change must reach the networks' outputs.
+    agent = make_agent("bf16" if cpu_has_bf16() else "fp32")
+    obs = random_batch(3).obs
+    state = copy.deepcopy(agent.state_dict())
+
+    def outputs_and_rebuilt() -> tuple[list[torch.Tensor], list[torch.Tensor]]:
+        with torch.no_grad():
+            cached = [agent.task_policy(obs), agent.param_policy(obs)]
+            agent.task_policy.weights_changed(), agent.param_policy.weights_changed()
+            return cached, [agent.task_policy(obs), agent.param_policy(obs)]
+
+    before, _ = outputs_and_rebuilt()
+    losses = agent.compute_losses(random_batch(4))  # a step of the user's own, not through update()
+    agent.optimizer.zero_grad()
+    sum(losses[key] for key in LOSS_KEYS).backward()
+    agent.optimizer.step()
+    with torch.no_grad():
+        agent.param_policy.weights[1].mul_(1.5)  # an in-place write
+    after, rebuilt = outputs_and_rebuilt()
+    assert all(torch.equal(a, b) for a, b in zip(after, rebuilt, strict=True))
+    assert not any(torch.equal(a, b) for a, b in zip(after, before, strict=True))
+    agent.load_state_dict(state)
+    restored, _ = outputs_and_rebuilt()
+    assert all(torch.equal(a, b) for a, b in zip(restored, before, strict=True))
 
 
 @pytest.mark.parametrize("shared_input", [True, False])

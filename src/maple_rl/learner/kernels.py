@@ -4,8 +4,9 @@ torch's bf16 elementwise kernels are slow on the CPU: masking a (1024, 256) grad
 `threshold_backward` takes 70-160 us, and summing it into a bias gradient another 15-50 us, against
 about 20 us for a copy of the same tensor. Masking is a comparison of 16-bit patterns, so these
 kernels do it on the raw bits and add the bias gradient's fp32 column sums in the same pass (about
-20 us masked, 30 us with the sums). Other dtypes and devices use torch's kernels: same values,
-the column sums in another order.
+20 us masked, 30 us with the sums). For a one-output last layer (the critics) one pass also forms the
+output, a dot product per row, so the frozen critics read their last activation once, not twice.
+Other dtypes and devices use torch's kernels: same values, the sums in another order.
 """
 
 from __future__ import annotations

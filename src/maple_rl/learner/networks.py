@@ -216,8 +216,8 @@ class StackedMLP(nn.Module):
 
     def member_weights(self, dtype: torch.dtype | None = None) -> MemberWeights:
         """The parameters in `dtype` (default: the compute dtype) cut per member, rebuilt only when a
-        parameter changed: an in-place op bumps its version counter, and `weights_changed` covers
-        the fused optimizers, which do not."""
+        parameter changed: in-place ops bump its version counter; fused optimizers and writes through
+        `.data` do not, so after those call `weights_changed` (HybridSAC does after each Adam step)."""
         dtype = dtype or self.compute_dtype
         params = [*self.weights, *self.biases]
         if torch.compiler.is_compiling():  # inductor traces the casts and slices itself

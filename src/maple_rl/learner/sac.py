@@ -104,6 +104,7 @@ class HybridSAC:
             self.log_alpha_p,
         ]
         self.optimizer = torch.optim.Adam(parameters, lr=config.lr, fused=True)
+        self.optimizer.register_step_post_hook(self._weights_stepped)
         self.one_hots = torch.eye(K, device=self.device)
         # Own RNG for acting and update noise, seeded from torch's global one (torch.manual_seed rules).
         self.generator = torch.Generator(device=self.device)
@@ -248,11 +249,14 @@ class HybridSAC:
         with torch.no_grad():
             for target, source in zip(self.q_target.parameters(), self.q.parameters(), strict=True):
                 target.lerp_(source, self.config.tau)
-        for network in (self.task_policy, self.param_policy, self.q, self.q_target):
-            network.weights_changed()
         return dict(
             zip(losses, torch.stack([value.detach() for value in losses.values()]).tolist(), strict=True)
         )
+
+    def _weights_stepped(self, *_) -> None:
+        # Fused Adam writes the weights without bumping their version counters (see member_weights).
+        for network in (self.task_policy, self.param_policy, self.q):
+            network.weights_changed()
 
     # ---------------------------------------------------------------- checkpoints
     def state_dict(self) -> dict:
