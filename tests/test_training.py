@@ -18,6 +18,7 @@ from maple_rl.training import apply_overrides, evaluate_run, load_agent, load_pr
 from maple_rl.training.checkpoint import load_checkpoint
 from maple_rl.training.collector import Collector, build_prior
 from maple_rl.training.config import PriorConfig
+from maple_rl.training.interrupts import deferred_interrupts
 from maple_rl.training.run_log import TIME_COLUMNS
 
 
@@ -252,6 +253,16 @@ def test_cli_train_and_eval(tmp_path, capsys):
     )
 
 
+def test_a_ctrl_c_during_an_epochs_commit_arrives_after_it():
+    # Between an epoch's progress row and its checkpoint a Ctrl-C would leave the log an epoch ahead.
+    handler, steps = signal.getsignal(signal.SIGINT), []
+    with pytest.raises(KeyboardInterrupt), deferred_interrupts():
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)  # Python runs signal handlers between bytecodes: this one must only record
+        steps.append("row and checkpoint written")
+    assert steps == ["row and checkpoint written"] and signal.getsignal(signal.SIGINT) is handler
+
+
 @pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])  # Ctrl-C, a cluster scheduler's stop
 def test_ctrl_c_in_the_cli_saves_the_last_epoch_and_exits_cleanly(tmp_path, stop):
     command = [sys.executable, "-m", "maple_rl.cli.main", "train", "--task", "toy_point", "--preset", "smoke"]
@@ -270,7 +281,7 @@ def test_ctrl_c_in_the_cli_saves_the_last_epoch_and_exits_cleanly(tmp_path, stop
     assert list(tmp_path.glob("*/checkpoints/epoch_00000.pt")), "no epoch finished within 300 s"
     process.send_signal(stop)
     _, err = process.communicate(timeout=180)  # generous: a loaded 2-core machine is slow to exit
-    assert process.returncode == 130 and "Traceback" not in err and "--resume" in err
+    assert process.returncode == 130 and "Traceback" not in err and "--resume" in err, err[-3000:]
     (run_dir,) = tmp_path.iterdir()
     saved = load_checkpoint(run_dir / "checkpoints" / "latest.pt")["epoch"]
     assert saved >= 0 and len(read_rows(run_dir)) == saved + 1

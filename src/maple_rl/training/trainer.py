@@ -36,6 +36,7 @@ from maple_rl.training.async_collector import PipelinedExploration
 from maple_rl.training.checkpoint import find_checkpoint, load_checkpoint, save_checkpoint
 from maple_rl.training.collector import Collector, agent_obs_dim, build_prior, shaping_mean, summarize
 from maple_rl.training.config import TrainConfig, config_from_dict, load_preset
+from maple_rl.training.interrupts import deferred_interrupts
 from maple_rl.training.run_log import TRAIN_COLUMNS, RunLog
 
 # Fields a resumed run may change: they do not alter what the run computes.
@@ -139,15 +140,17 @@ class Trainer:
                 self._warm_up()
                 self._mark_restore_point()
             for epoch in range(self.epoch + 1, self.cfg.epochs):
-                row = self._run_epoch(epoch)
-                self.epoch = epoch
-                self._mark_restore_point()
-                # latest.pt after every epoch, so a crash loses at most the epoch in progress;
-                # a numbered snapshot (without the replay) every checkpoint_every epochs.
-                last = epoch == self.cfg.epochs - 1
-                self._save(
-                    self.restore_point, keep_epoch=(epoch + 1) % self.cfg.checkpoint_every == 0 or last
-                )
+                row, stage_names = self._run_epoch(epoch)
+                with deferred_interrupts():  # the row, the restore point and latest.pt: all or none
+                    self.log.write_row(row, stage_names)
+                    self.epoch = epoch
+                    self._mark_restore_point()
+                    # latest.pt after every epoch, so a crash loses at most the epoch in progress;
+                    # a numbered snapshot (without the replay) every checkpoint_every epochs.
+                    last = epoch == self.cfg.epochs - 1
+                    self._save(
+                        self.restore_point, keep_epoch=(epoch + 1) % self.cfg.checkpoint_every == 0 or last
+                    )
                 fields = _bar_fields(row, self.cfg.updates_per_epoch)
                 bar.update(1)
                 bar.set_postfix(fields, refresh=False)
@@ -174,7 +177,7 @@ class Trainer:
             )
         self._count(episodes)
 
-    def _run_epoch(self, epoch: int) -> dict[str, Any]:
+    def _run_epoch(self, epoch: int) -> tuple[dict[str, Any], list[str]]:
         cfg = self.cfg
         self.agent.set_epoch(epoch)
         row: dict[str, Any] = {"epoch": epoch}
@@ -212,8 +215,7 @@ class Trainer:
         stage_names = (
             list((expl_episodes or eval_episodes)[0].stage_success) if expl_episodes or eval_episodes else []
         )
-        self.log.write_row(row, stage_names)
-        return row
+        return row, stage_names
 
     def _threads_while_collecting(self) -> int:
         """The learner's threads while the collector process explores (pipelined mode on the CPU).
