@@ -255,12 +255,17 @@ def test_cli_train_and_eval(tmp_path, capsys):
 
 def test_a_ctrl_c_during_an_epochs_commit_arrives_after_it():
     # Between an epoch's progress row and its checkpoint a Ctrl-C would leave the log an epoch ahead.
-    handler, steps = signal.getsignal(signal.SIGINT), []
-    with pytest.raises(KeyboardInterrupt), deferred_interrupts():
-        os.kill(os.getpid(), signal.SIGINT)
-        time.sleep(0.05)  # Python runs signal handlers between bytecodes: this one must only record
-        steps.append("row and checkpoint written")
-    assert steps == ["row and checkpoint written"] and signal.getsignal(signal.SIGINT) is handler
+    # A suite started from a script in the background ignores SIGINT; a terminal's Ctrl-C raises.
+    outer, steps = signal.signal(signal.SIGINT, signal.default_int_handler), []
+    try:
+        with pytest.raises(KeyboardInterrupt), deferred_interrupts():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)  # Python runs signal handlers between bytecodes: this one must only record
+            steps.append("row and checkpoint written")
+        assert steps == ["row and checkpoint written"]
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, outer)
 
 
 @pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])  # Ctrl-C, a cluster scheduler's stop
