@@ -39,7 +39,7 @@ class MemberWeights:
     `stacked[layer]` holds all members' (n, in, out) weights, `w[layer][m]` member m's (in, out) slice,
     `w_t[layer][m]` its (out, in) transpose (a view), `b[layer][m]` its (out,) bias. StackedMLP builds
     one per dtype and weight version and reuses it, so an update converts and slices each weight once,
-    not once per call (the casts and views cost about 2 ms of an update's 30 on the project CPUs).
+    not once per call (which cost about 0.5 ms of a 25 ms update on the project CPUs).
     """
 
     def __init__(self, params: Sequence[Tensor], dtype: torch.dtype) -> None:
@@ -56,8 +56,9 @@ class StackedMLPFunction(torch.autograd.Function):
 
     Forward keeps each layer's input (post-ReLU activations, in the compute dtype); backward masks the
     incoming gradient with it and sums it into the bias gradient in one pass (`kernels.relu_backward_`;
-    fp32 sums), and forms weight gradients with one matmul per layer. Only what is needed is computed:
-    no weight gradients for frozen weights, no input gradient for data.
+    fp32 sums), forms weight gradients with one matmul per member and layer, and all members' input
+    gradients with one batched matmul per layer. Only what is needed is computed: no weight gradients
+    for frozen weights, no input gradient for data.
     """
 
     @staticmethod
