@@ -36,8 +36,8 @@ def linear(x: Tensor, weight_t: Tensor, bias: Tensor, relu: bool) -> Tensor:
 class MemberWeights:
     """A StackedMLP's parameters in one compute dtype, stacked and cut into per-member matrices.
 
-    `stacked[layer]` holds all members' (n, in, out) weights, `w[layer][m]` member m's (in, out) slice,
-    `w_t[layer][m]` its (out, in) transpose (a view), `b[layer][m]` its (out,) bias. StackedMLP builds
+    `stacked[layer]` holds all members' (n, in, out) weights, `w_t[layer][m]` member m's (out, in)
+    transpose (a view, as the fused linear takes it), `b[layer][m]` its (out,) bias. StackedMLP builds
     one per dtype and weight version and reuses it, so an update converts and slices each weight once,
     not once per call (which cost about 0.5 ms of a 25 ms update on the project CPUs).
     """
@@ -46,8 +46,7 @@ class MemberWeights:
         num_layers = len(params) // 2
         self.dtype, self.num_layers, self.num_members = dtype, num_layers, len(params[0])
         self.stacked = [p.detach().to(dtype) for p in params[:num_layers]]  # (n, in, out) per layer
-        self.w = [w.unbind(0) for w in self.stacked]
-        self.w_t = [[w.T for w in layer] for layer in self.w]
+        self.w_t = [[w.T for w in layer.unbind(0)] for layer in self.stacked]
         self.b = [p.detach()[:, 0].to(dtype).unbind(0) for p in params[num_layers:]]
 
 
@@ -85,7 +84,7 @@ class StackedMLPFunction(torch.autograd.Function):
         needed = [layer for layer in range(num_layers) if need_w[layer] or need_b[layer]]
         lowest = 0 if need_x else min(needed, default=num_layers)
         device = grad_out.device
-        shapes = [(mw.num_members, *w[0].shape) for w in mw.w]
+        shapes = [w.shape for w in mw.stacked]
         grad_w = [torch.empty(shape, device=device) if need_w[i] else None for i, shape in enumerate(shapes)]
         grad_w_members = [g.unbind(0) if g is not None else None for g in grad_w]
         grad_b = [
