@@ -93,7 +93,7 @@ def _collector_main(
     while True:
         try:
             message = conn.recv()
-        except EOFError:  # the trainer is gone
+        except (EOFError, ConnectionError):  # the trainer is gone
             return
         if message is None:
             return
@@ -105,9 +105,13 @@ def _collector_main(
             agent.generator.manual_seed(int(rng.integers(2**62)))
             transitions = _TransitionList()
             episodes = Collector(env, agent, rng, prior, cfg.prior).collect(budget, unit, False, transitions)
-            conn.send(("result", (episodes, transitions.rows)))
+            reply = ("result", (episodes, transitions.rows))
         except Exception:
-            conn.send(("error", traceback.format_exc()))
+            reply = ("error", traceback.format_exc())
+        try:
+            conn.send(reply)
+        except ConnectionError:  # the trainer stopped waiting (it failed or was stopped): nothing to report
+            return
 
 
 class AsyncCollector:
