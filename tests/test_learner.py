@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from maple_rl.learner import Batch, HybridSAC, ReplayBuffer, SACConfig, UpdateNoise, networks
-from maple_rl.learner.kernels import relu_backward_, scalar_output_and_relu_mask
+from maple_rl.learner.kernels import relu_backward_, relu_masked_rows, scalar_output
 from maple_rl.learner.networks import (
     MemberWeights,
     StackedMLP,
@@ -312,14 +312,20 @@ def test_stacked_mlp_hand_written_backward_matches_finite_differences(shared_inp
     assert torch.autograd.gradcheck(apply, (x, *[p.detach() for p in params]))
 
 
-def test_frozen_critic_input_gradients_formed_in_forward_match_finite_differences(monkeypatch):
+def test_frozen_critic_minimum_gradients_formed_in_forward_match_finite_differences(monkeypatch):
     monkeypatch.setattr(networks, "CHUNK_ROWS", 3)  # 7 rows: chunks of 3, 3 and 1
     torch.manual_seed(1)
     critic = StackedMLP(2, 5, 1, 8, 2, 0.5, torch.float64).double()
     for param in critic.parameters():
         param.data.normal_()
-    x = torch.randn(7, 5, dtype=torch.float64, requires_grad=True)
-    assert torch.autograd.gradcheck(lambda x: critic(x, frozen=True), (x,))
+    prefix, x = (
+        torch.randn(7, 3, dtype=torch.float64),
+        torch.randn(7, 2, dtype=torch.float64, requires_grad=True),
+    )
+    both = critic(torch.cat([prefix, x], -1).detach())[..., 0]
+    assert 0 < (both[0] < both[1]).sum() < 7  # each member gives the minimum of some rows
+    torch.testing.assert_close(critic.frozen_min(prefix, x), both.min(0).values, rtol=1e-12, atol=1e-12)
+    assert torch.autograd.gradcheck(lambda x: critic.frozen_min(prefix, x), (x,))
     assert all(param.grad is None for param in critic.parameters())
 
 
@@ -337,12 +343,21 @@ def test_bf16_relu_backward_kernels_equal_torchs_threshold_backward():
     assert torch.equal(relu_backward_(grad.clone(), activation), expected)
     strided = relu_backward_(grad.T.contiguous().T, activation)  # not contiguous: torch's kernel
     assert torch.equal(strided, expected)
+    rows = torch.tensor([5, 0, 299, 5])  # masks that read the activation through a row index
+    rows_expected = torch.ops.aten.threshold_backward(grad[:4], activation[rows], 0)
+    for dtype in (torch.bfloat16, torch.float32):
+        masked = relu_backward_(grad[:4].to(dtype), activation.to(dtype), bias_grad, rows)
+        assert torch.equal(masked, rows_expected.to(dtype))
+        torch.testing.assert_close(bias_grad, rows_expected.float().sum(0), rtol=1e-6, atol=1e-5)
     row, bias = torch.randn(40).bfloat16(), torch.tensor([0.25]).bfloat16()
-    row_expected = torch.ops.aten.threshold_backward(row.expand(300, 40), activation, 0)
+    row_expected = torch.ops.aten.threshold_backward(row.expand(4, 40), activation[rows], 0)
     out_expected = activation[1:].double() @ row.double() + 0.25  # row 0 holds the NaN
     for dtype in (torch.bfloat16, torch.float32):  # the numba pass and torch's kernels
-        out, mask = scalar_output_and_relu_mask(activation.to(dtype), row.to(dtype), bias.to(dtype))
-        assert torch.equal(mask, row_expected.to(dtype)) and out.dtype == torch.float32
+        assert torch.equal(
+            relu_masked_rows(activation.to(dtype), rows, row.to(dtype)), row_expected.to(dtype)
+        )
+        out = scalar_output(activation.to(dtype), row.to(dtype), bias.to(dtype))
+        assert out.dtype == torch.float32
         torch.testing.assert_close(out[1:].double(), out_expected, rtol=1e-5, atol=1e-5)
 
 

@@ -8,13 +8,16 @@ from collections.abc import Sequence
 import torch
 from torch import Tensor, nn
 
-from maple_rl.learner.kernels import relu_backward_, scalar_output_and_relu_mask
+from maple_rl.learner.kernels import relu_backward_, relu_masked_rows, scalar_output
 
 LOGIT_LIMIT = 10.0  # task-policy logits are clamped to +-10
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
 HALF_LOG_TWO_PI = 0.5 * math.log(2.0 * math.pi)
 FP32_ONEDNN_MIN_ROWS = 256  # fewer fp32 rows go through addmm (see `linear`)
 CHUNK_ROWS = 5120  # frozen-critic rows per chunk: fewer, larger calls are faster (per-call cost dominates)
+# oneDNN compiles a bf16 matmul kernel for every new shape (about 3 ms each), so row counts that vary
+# from update to update are padded to a multiple of this: a few dozen shapes, each compiled once.
+BF16_ROW_MULTIPLE = 64
 
 
 def linear(x: Tensor, weight_t: Tensor, bias: Tensor, relu: bool) -> Tensor:
@@ -31,6 +34,12 @@ def linear(x: Tensor, weight_t: Tensor, bias: Tensor, relu: bool) -> Tensor:
         return torch.ops.mkldnn._linear_pointwise(x, weight_t, bias, "relu" if relu else "none", [], "")
     out = torch.addmm(bias, x, weight_t.T)
     return out.relu_() if relu else out
+
+
+def padded_rows(rows: Tensor, dtype: torch.dtype) -> Tensor:
+    """The row index `rows`, its first entry repeated to a multiple of BF16_ROW_MULTIPLE entries in bf16."""
+    padding = -len(rows) % BF16_ROW_MULTIPLE if dtype == torch.bfloat16 else 0
+    return torch.cat([rows, rows[:1].expand(padding)])
 
 
 class MemberWeights:
@@ -114,42 +123,54 @@ class StackedMLPFunction(torch.autograd.Function):
         return (x_grad, None, *grad_w, *grad_b)
 
 
-class FrozenScalarMLPFunction(torch.autograd.Function):
-    """A frozen StackedMLP with one output per row on an input that needs gradients (the critics on the
-    policy path); forward also forms each row's input gradient, so no activations are kept.
+class FrozenMinFunction(torch.autograd.Function):
+    """The minimum over a frozen StackedMLP's one-output members, on inputs (prefix | x) of which only
+    the trailing columns x need gradients (the twin critics on the policy path, min(Q1, Q2)).
 
-    With one output per row, the gradient of row r's input is grad_out[r] times the vector
-    d out_r / d x_r, which does not depend on grad_out. Forward computes it right after the row's
-    activations, in row chunks of CHUNK_ROWS; backward is a row scaling. The same
-    arithmetic as backpropagating through the layers, in another order.
+    A row's gradient reaches x only through the member that gave its minimum, so after evaluating
+    every member on every row, each member backpropagates only its own minimum rows (about half of
+    them), and its first layer only into the x columns. With one output per row, the gradient of row r's
+    x is grad_out[r] times d out_r / d x_r, which does not depend on grad_out: forward forms it, in row
+    chunks of CHUNK_ROWS, and keeps no activations; backward is a row scaling. The same arithmetic as
+    backpropagating through the layers, in another order.
     """
 
     @staticmethod
-    def forward(ctx, x: Tensor, mw: MemberWeights, *params: Tensor) -> Tensor:
-        num_layers, x_c = mw.num_layers, x.detach().to(mw.dtype)
-        out = torch.empty(mw.num_members, len(x), 1, dtype=params[0].dtype, device=x.device)
-        input_grad = torch.empty(mw.num_members, *x.shape, dtype=x.dtype, device=x.device)
-        for m in range(mw.num_members):
-            for start in range(0, len(x), CHUNK_ROWS):
-                h = [x_c[start : start + CHUNK_ROWS]]  # h[l]: the input of layer l
+    def forward(ctx, prefix: Tensor, x: Tensor, mw: MemberWeights, *params: Tensor) -> Tensor:
+        num_layers, x_dim = mw.num_layers, x.shape[-1]
+        inputs = torch.cat([prefix.to(mw.dtype), x.detach().to(mw.dtype)], dim=-1)
+        values = torch.empty(
+            len(x), dtype=torch.promote_types(params[0].dtype, torch.float32), device=x.device
+        )
+        input_grad = torch.empty_like(x)
+        for start in range(0, len(x), CHUNK_ROWS):
+            chunk = slice(start, start + CHUNK_ROWS)
+            hidden, outputs = [], []  # hidden[m][l]: member m's layer-l input
+            for m in range(mw.num_members):
+                h = [inputs[chunk]]
                 for layer in range(num_layers - 1):
                     h.append(linear(h[layer], mw.w_t[layer][m], mw.b[layer][m], relu=True))
-                # The output and d out / d (layer L-2's pre-ReLU output), in one pass over h[-1].
-                out[m, start : start + CHUNK_ROWS, 0], g = scalar_output_and_relu_mask(
-                    h[-1], mw.w_t[-1][m][0], mw.b[-1][m]
-                )
+                outputs.append(scalar_output(h[-1], mw.w_t[-1][m][0], mw.b[-1][m]))
+                hidden.append(h)
+            values[chunk], minimum = torch.stack(outputs).min(dim=0)
+            for m, h in enumerate(hidden):
+                rows = (minimum == m).nonzero().squeeze(1)
+                if len(rows) == 0:
+                    continue
+                padded = padded_rows(rows, mw.dtype)
+                g = relu_masked_rows(h[-1], padded, mw.w_t[-1][m][0])  # d out / d (last pre-ReLU)
                 for layer in range(num_layers - 2, -1, -1):
-                    g = torch.mm(g, mw.w_t[layer][m])
+                    g = torch.mm(g, mw.w_t[layer][m] if layer else mw.w_t[0][m][:, -x_dim:])
                     if layer > 0:
-                        g = relu_backward_(g, h[layer])
-                input_grad[m, start : start + CHUNK_ROWS] = g
+                        relu_backward_(g, h[layer], rows=padded)
+                input_grad[start + rows] = g[: len(rows)].to(x.dtype)
         ctx.save_for_backward(input_grad)
-        return out
+        return values.to(params[0].dtype)
 
     @staticmethod
     def backward(ctx, grad_out: Tensor) -> tuple:
         (input_grad,) = ctx.saved_tensors
-        return ((grad_out * input_grad).sum(0), *([None] * (len(ctx.needs_input_grad) - 1)))
+        return (None, grad_out[:, None] * input_grad, *([None] * (len(ctx.needs_input_grad) - 2)))
 
 
 class StackedMLP(nn.Module):
@@ -190,19 +211,20 @@ class StackedMLP(nn.Module):
             self.weights.append(nn.Parameter(weight))
             self.biases.append(nn.Parameter(bias))
 
-    def forward(self, x: Tensor, frozen: bool = False, dtype: torch.dtype | None = None) -> Tensor:
-        """(n, B, out) for x of shape (B, in) (shared) or (n, B, in); frozen: no weight gradients."""
+    def forward(self, x: Tensor, dtype: torch.dtype | None = None) -> Tensor:
+        """(n, B, out) for x of shape (B, in) (shared) or (n, B, in)."""
         if not torch.is_grad_enabled():  # no autograd node to build: the members one after another
             members = range(len(self.weights[0]))
             return torch.stack([self.forward_member(m, x if x.dim() == 2 else x[m], dtype) for m in members])
-        params = [*self.weights, *self.biases]
-        mw = self.member_weights(dtype)
-        if not frozen:
-            return StackedMLPFunction.apply(x, mw, *params)
-        params = [p.detach() for p in params]
-        if x.dim() == 2 and x.requires_grad and self.weights[-1].shape[-1] == 1:
-            return FrozenScalarMLPFunction.apply(x, mw, *params)
-        return StackedMLPFunction.apply(x, mw, *params)
+        return StackedMLPFunction.apply(x, self.member_weights(dtype), *self.weights, *self.biases)
+
+    def frozen_min(self, prefix: Tensor, x: Tensor) -> Tensor:
+        """(B,) min over the members of their one output on concat(prefix, x), each (B, .), with the
+        weights frozen: gradients flow into x only (`FrozenMinFunction`)."""
+        if self.weights[-1].shape[-1] != 1:
+            raise ValueError("frozen_min needs members with one output")
+        params = [p.detach() for p in (*self.weights, *self.biases)]
+        return FrozenMinFunction.apply(prefix, x, self.member_weights(), *params)
 
     @torch.no_grad()
     def forward_member(self, member: int, x: Tensor, dtype: torch.dtype | None = None) -> Tensor:

@@ -4,8 +4,7 @@ The update is the original MAPLE loss (full expectation over primitives for the 
 temperature losses, one sampled (k', x') for the Q target), computed fast:
 - the K parameter heads and the twin Q functions are stacked networks, one batched matmul per layer;
 - on the policy path Q is frozen (no weight gradients; gradients still flow into the parameters x);
-- the target runs only the sampled head on its own rows (segments padded to 64 rows in bf16, since
-  oneDNN builds a new kernel for every new shape);
+- the target runs only the sampled head on its own rows (`networks.padded_rows`);
 - all five losses come from one forward pass and share one backward and one fused Adam step (their
   parameter sets are disjoint, so this equals stepping the optimizers one after another);
 - bf16 matmuls and activations where the hardware has bf16 matrix units (weights, losses, Adam in fp32).
@@ -22,13 +21,18 @@ from torch import Tensor
 
 from maple_rl.learner.allocator import retain_freed_memory
 from maple_rl.learner.config import SACConfig, entropy_targets
-from maple_rl.learner.networks import LOGIT_LIMIT, StackedMLP, split_gaussian, tanh_gaussian_log_prob
+from maple_rl.learner.networks import (
+    LOGIT_LIMIT,
+    StackedMLP,
+    padded_rows,
+    split_gaussian,
+    tanh_gaussian_log_prob,
+)
 from maple_rl.learner.precision import use_bf16
 from maple_rl.learner.replay import Batch
 from maple_rl.learner.threads import one_thread
 
 LOSS_KEYS = ("q1_loss", "q2_loss", "policy_loss", "alpha_s_loss", "alpha_p_loss")
-BF16_SEGMENT_ROWS = 64
 
 
 @dataclass
@@ -85,7 +89,6 @@ class HybridSAC:
         if self.device.type == "cpu":
             retain_freed_memory()
         self.bf16 = use_bf16(config.precision, self.device)
-        self.segment_rows = BF16_SEGMENT_ROWS if self.bf16 else 1
         K, P, H, L = num_primitives, param_dim, config.hidden_size, config.num_layers
         dtype = torch.bfloat16 if self.bf16 else torch.float32
         self.task_policy = StackedMLP(1, obs_dim, K, H, L, 1e-3, dtype).to(self.device)
@@ -138,9 +141,8 @@ class HybridSAC:
                 continue
             rows = order[start : start + count]
             start += count
-            padding = -count % self.segment_rows  # repeat a row so the matmul shape is a multiple of 64
-            padded_rows = torch.cat([rows, rows[:1].expand(padding)])
-            output[rows] = self.param_policy.forward_member(head, obs[padded_rows])[:count]
+            padded = padded_rows(rows, self.param_policy.compute_dtype)
+            output[rows] = self.param_policy.forward_member(head, obs[padded])[:count]
         return split_gaussian(output)
 
     # ---------------------------------------------------------------- acting
@@ -214,10 +216,8 @@ class HybridSAC:
         mean, log_std = split_gaussian(self.param_policy(batch.obs))  # (K, B, P)
         pre_tanh = mean + log_std.exp() * noise.policy_eps
         log_pi_p = tanh_gaussian_log_prob(noise.policy_eps, log_std, pre_tanh)  # (K, B)
-        every_k_input = q_input(
-            batch.obs.expand(K, B, -1), self.one_hots[:, None, :].expand(K, B, K), torch.tanh(pre_tanh)
-        )
-        q_new = self.q(every_k_input.reshape(K * B, -1), frozen=True).min(dim=0).values
+        every_k_state = torch.cat([batch.obs.expand(K, B, -1), self.one_hots[:, None, :].expand(K, B, K)], -1)
+        q_new = self.q.frozen_min(every_k_state.view(K * B, -1), torch.tanh(pre_tanh).view(K * B, -1))
         q_new = q_new.view(K, B)
         policy_loss = (weights * (alpha_p * log_pi_p + alpha_s * log_pi_s - q_new)).sum(0).mean()
 
