@@ -306,10 +306,29 @@ def test_stacked_mlp_hand_written_backward_matches_finite_differences(shared_inp
     shape = (6, 5) if shared_input else (3, 6, 5)
     x = torch.randn(*shape, dtype=torch.float64, requires_grad=True)
     params = list(net.parameters())
-    apply = lambda x, *ps: StackedMLPFunction.apply(x, MemberWeights(ps, torch.float64), *ps)  # noqa: E731
+    apply = lambda x, *ps: StackedMLPFunction.apply(x, MemberWeights(ps, torch.float64), None, *ps)  # noqa: E731
     assert torch.autograd.gradcheck(apply, (x, *params))
     assert torch.autograd.gradcheck(apply, (x.detach(), *params))
     assert torch.autograd.gradcheck(apply, (x, *[p.detach() for p in params]))
+
+
+def test_constant_rows_ride_along_without_changing_outputs_or_gradients():
+    # The target's rows evaluated in the policy's matmuls must not leak into its gradients.
+    torch.manual_seed(3)
+    net = StackedMLP(3, 5, 4, 8, 2, 0.5, torch.float64).double()
+    x = torch.randn(6, 5, dtype=torch.float64)
+    constants = [torch.randn(rows, 5, dtype=torch.float64) for rows in (0, 2, 3)]
+    out, constant_outputs = net.forward_with_constants(x, constants)
+    (out.square().sum() + sum(c.sum() for c in constant_outputs)).backward()
+    grads = [p.grad.clone() for p in net.parameters()]
+    net.zero_grad()
+    net(x).square().sum().backward()
+    torch.testing.assert_close(out, net(x), rtol=1e-12, atol=1e-12)
+    for got, expected in zip(grads, [p.grad for p in net.parameters()], strict=True):
+        torch.testing.assert_close(got, expected, rtol=1e-12, atol=1e-12)
+    for m, (constant, output) in enumerate(zip(constants, constant_outputs, strict=True)):
+        assert not output.requires_grad
+        torch.testing.assert_close(output, net.forward_member(m, constant), rtol=1e-12, atol=1e-12)
 
 
 def test_frozen_critic_minimum_gradients_formed_in_forward_match_finite_differences(monkeypatch):

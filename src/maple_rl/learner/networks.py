@@ -66,29 +66,41 @@ class StackedMLPFunction(torch.autograd.Function):
     incoming gradient with it and sums it into the bias gradient in one pass (`kernels.relu_backward_`;
     fp32 sums), forms weight gradients with one matmul per member and layer, and all members' input
     gradients with one batched matmul per layer. Only what is needed is computed: no weight gradients
-    for frozen weights, no input gradient for data.
+    for frozen weights, no input gradient for data. `constants` (one tensor per member, or None) are
+    rows evaluated in the same matmuls after x's rows but without gradients, as separate outputs: the
+    rows the Q target needs, riding along with the policy's (a matmul call costs 20-40 us regardless
+    of its rows).
     """
 
     @staticmethod
-    def forward(ctx, x: Tensor, mw: MemberWeights, *params: Tensor) -> Tensor:
+    def forward(
+        ctx, x: Tensor, mw: MemberWeights, constants: Sequence[Tensor] | None, *params: Tensor
+    ) -> tuple:
         num_layers, shared = mw.num_layers, x.dim() == 2
         x_c = x.detach().to(mw.dtype)
         inputs, outputs = [], []  # inputs: every layer's input, member after member
         for m in range(mw.num_members):
             h = x_c if shared else x_c[m]
+            if constants is not None:
+                h = torch.cat([h, constants[m].to(mw.dtype)])
             for layer in range(num_layers):
                 inputs.append(h)
                 h = linear(h, mw.w_t[layer][m], mw.b[layer][m], relu=layer < num_layers - 1)
             outputs.append(h)
         ctx.save_for_backward(*inputs)
-        ctx.mw, ctx.shared, ctx.x_dtype = mw, shared, x.dtype
-        return torch.stack(outputs).to(params[0].dtype)  # fp32 outputs for fp32 weights
+        rows, dtype = x.shape[-2], params[0].dtype  # fp32 outputs for fp32 weights
+        ctx.mw, ctx.shared, ctx.x_dtype, ctx.rows = mw, shared, x.dtype, rows
+        if constants is None:
+            return torch.stack(outputs).to(dtype)
+        constant_outputs = [out[rows:].to(dtype) for out in outputs]
+        ctx.mark_non_differentiable(*constant_outputs)
+        return torch.stack([out[:rows] for out in outputs]).to(dtype), *constant_outputs
 
     @staticmethod
-    def backward(ctx, grad_out: Tensor) -> tuple:
-        mw, inputs = ctx.mw, ctx.saved_tensors
+    def backward(ctx, grad_out: Tensor, *_constant_grads: Tensor) -> tuple:
+        mw, inputs = ctx.mw, [h[: ctx.rows] for h in ctx.saved_tensors]
         num_layers = mw.num_layers
-        need_x, need = ctx.needs_input_grad[0], ctx.needs_input_grad[2:]
+        need_x, need = ctx.needs_input_grad[0], ctx.needs_input_grad[3:]
         need_w, need_b = need[:num_layers], need[num_layers:]
         needed = [layer for layer in range(num_layers) if need_w[layer] or need_b[layer]]
         lowest = 0 if need_x else min(needed, default=num_layers)
@@ -120,7 +132,7 @@ class StackedMLPFunction(torch.autograd.Function):
                     relu_backward_(g[m], h_in[m], bias_grad)
             else:
                 x_grad = (g.sum(0) if ctx.shared else g).to(ctx.x_dtype)
-        return (x_grad, None, *grad_w, *grad_b)
+        return (x_grad, None, None, *grad_w, *grad_b)
 
 
 class FrozenMinFunction(torch.autograd.Function):
@@ -216,7 +228,22 @@ class StackedMLP(nn.Module):
         if not torch.is_grad_enabled():  # no autograd node to build: the members one after another
             members = range(len(self.weights[0]))
             return torch.stack([self.forward_member(m, x if x.dim() == 2 else x[m], dtype) for m in members])
-        return StackedMLPFunction.apply(x, self.member_weights(dtype), *self.weights, *self.biases)
+        return StackedMLPFunction.apply(x, self.member_weights(dtype), None, *self.weights, *self.biases)
+
+    def forward_with_constants(self, x: Tensor, constants: Sequence[Tensor]) -> tuple[Tensor, list[Tensor]]:
+        """((n, B, out) for x as in forward, [(C_m, out) for member m on constants[m] (C_m, in)]); the
+        second part without gradients, computed in the same matmul calls as the first."""
+        if len(constants) != len(self.weights[0]):
+            raise ValueError(
+                f"forward_with_constants needs one constant input per member, got {len(constants)}"
+            )
+        if not torch.is_grad_enabled():
+            constant_outputs = [self.forward_member(m, c) for m, c in enumerate(constants)]
+            return self(x), constant_outputs
+        out, *constant_outputs = StackedMLPFunction.apply(
+            x, self.member_weights(), constants, *self.weights, *self.biases
+        )
+        return out, constant_outputs
 
     def frozen_min(self, prefix: Tensor, x: Tensor) -> Tensor:
         """(B,) min over the members of their one output on concat(prefix, x), each (B, .), with the

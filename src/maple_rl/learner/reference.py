@@ -11,9 +11,9 @@ import torch
 from torch import Tensor, nn
 
 from maple_rl.learner.config import entropy_targets
-from maple_rl.learner.networks import LOGIT_LIMIT, StackedMLP, split_gaussian, tanh_gaussian_log_prob
+from maple_rl.learner.networks import StackedMLP, split_gaussian, tanh_gaussian_log_prob
 from maple_rl.learner.replay import Batch
-from maple_rl.learner.sac import HybridSAC, UpdateNoise, q_input
+from maple_rl.learner.sac import HybridSAC, UpdateNoise, log_probs_from_logits, q_input
 
 NETWORKS = ("task_policy", "param_policy", "q", "q_target")
 
@@ -69,7 +69,7 @@ class ReferenceHybridSAC:
         )
 
     def _log_probs(self, obs: Tensor) -> Tensor:
-        return torch.log_softmax(self.task_policy(obs).clamp(-LOGIT_LIMIT, LOGIT_LIMIT), dim=-1)
+        return log_probs_from_logits(self.task_policy(obs))
 
     def _one_hot(self, k: int | Tensor, batch_size: int) -> Tensor:
         index = torch.full((batch_size,), k, device=self.device) if isinstance(k, int) else k

@@ -60,6 +60,11 @@ class UpdateNoise:
         )
 
 
+def log_probs_from_logits(logits: Tensor) -> Tensor:
+    """log pi(k | s) from task-policy logits (clamped to +-LOGIT_LIMIT), over the last dim."""
+    return torch.log_softmax(logits.clamp(-LOGIT_LIMIT, LOGIT_LIMIT), dim=-1)
+
+
 def q_input(obs: Tensor, one_hot: Tensor, x: Tensor) -> Tensor:
     """The critics' input concat(s, one-hot(k), x); no masking of parameter dims a primitive ignores."""
     return torch.cat([obs, one_hot, x], dim=-1)
@@ -128,22 +133,14 @@ class HybridSAC:
     # ---------------------------------------------------------------- policy outputs
     def _task_log_probs(self, obs: Tensor, dtype: torch.dtype | None = None) -> Tensor:
         """(B, K) log pi(k | s), fp32 (computed in dtype, by default the networks' compute dtype)."""
-        logits = self.task_policy(obs, dtype=dtype)[0].clamp(-LOGIT_LIMIT, LOGIT_LIMIT)
-        return torch.log_softmax(logits, dim=-1)
+        return log_probs_from_logits(self.task_policy(obs, dtype=dtype)[0])
 
-    def _sampled_head_gaussian(self, obs: Tensor, k: Tensor) -> tuple[Tensor, Tensor]:
-        """(mean, log_std), each (B, P), of head k[i] for row i, running every head only on its rows."""
-        order = torch.argsort(k)
-        output = torch.empty(len(obs), 2 * self.param_dim, device=self.device)
-        start = 0
-        for head, count in enumerate(torch.bincount(k, minlength=self.num_primitives).tolist()):
-            if count == 0:
-                continue
-            rows = order[start : start + count]
-            start += count
-            padded = padded_rows(rows, self.param_policy.compute_dtype)
-            output[rows] = self.param_policy.forward_member(head, obs[padded])[:count]
-        return split_gaussian(output)
+    def _rows_by_head(self, k: Tensor) -> list[tuple[Tensor, int]]:
+        """For each head, (the rows i with k[i] == head, padded by `networks.padded_rows`, their count)."""
+        counts = torch.bincount(k, minlength=self.num_primitives).tolist()
+        dtype = self.param_policy.compute_dtype
+        rows = torch.argsort(k).split(counts)
+        return [(padded_rows(head_rows, dtype), count) for head_rows, count in zip(rows, counts, strict=True)]
 
     # ---------------------------------------------------------------- acting
     @torch.no_grad()
@@ -192,11 +189,23 @@ class HybridSAC:
             noise = UpdateNoise.sample(B, K, self.param_dim, self.device, self.generator)
         alpha_s, alpha_p = self.log_alpha_s.exp().detach(), self.log_alpha_p.exp().detach()
 
-        # Q target from one sampled (k', x') ~ pi(. | s'), only the sampled head evaluated.
+        # The policy on s (with gradients) and, in the same matmuls, what the target needs on s'
+        # (without): the task policy, then only the sampled head k'_i of each row.
+        logits, (next_logits,) = self.task_policy.forward_with_constants(batch.obs, [batch.next_obs])
+        log_pi_s = log_probs_from_logits(logits[0]).T  # (K, B)
+        next_log_probs = log_probs_from_logits(next_logits)
+        next_k = (next_log_probs + noise.next_gumbel).argmax(dim=-1)  # k' ~ pi(. | s')
+        next_rows = self._rows_by_head(next_k)
+        heads, next_heads = self.param_policy.forward_with_constants(
+            batch.obs, [batch.next_obs[rows] for rows, _ in next_rows]
+        )
+
+        # Q target from the one sampled (k', x') ~ pi(. | s').
         with torch.no_grad():
-            next_log_probs = self._task_log_probs(batch.next_obs)
-            next_k = (next_log_probs + noise.next_gumbel).argmax(dim=-1)
-            next_mean, next_log_std = self._sampled_head_gaussian(batch.next_obs, next_k)
+            next_output = torch.empty(B, 2 * self.param_dim, device=self.device)
+            for (rows, count), output in zip(next_rows, next_heads, strict=True):
+                next_output[rows[:count]] = output[:count]
+            next_mean, next_log_std = split_gaussian(next_output)
             next_pre_tanh = next_mean + next_log_std.exp() * noise.next_eps
             next_log_pi_p = tanh_gaussian_log_prob(noise.next_eps, next_log_std, next_pre_tanh)
             next_log_pi_s = next_log_probs.gather(-1, next_k[:, None]).squeeze(-1)
@@ -211,9 +220,8 @@ class HybridSAC:
         q2_loss = (q_pred[1] - q_target).square().mean()
 
         # Policy: all K heads at once, one reparameterised x_k each, scored by the frozen critics.
-        log_pi_s = self._task_log_probs(batch.obs).T  # (K, B)
         weights = log_pi_s.exp()  # pi(k | s), not detached
-        mean, log_std = split_gaussian(self.param_policy(batch.obs))  # (K, B, P)
+        mean, log_std = split_gaussian(heads)  # (K, B, P)
         pre_tanh = mean + log_std.exp() * noise.policy_eps
         log_pi_p = tanh_gaussian_log_prob(noise.policy_eps, log_std, pre_tanh)  # (K, B)
         every_k_state = torch.cat([batch.obs.expand(K, B, -1), self.one_hots[:, None, :].expand(K, B, K)], -1)
