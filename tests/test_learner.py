@@ -183,6 +183,17 @@ def test_agent_learns_a_parameterised_contextual_bandit(num_primitives):
     assert reward.mean() > 0.8, reward.mean()  # a random policy gets about 0 (K=2) or -0.2 (K=1)
 
 
+def test_update_noise_samples_the_target_primitive_from_the_task_policy():
+    # k' = argmax(log pi + Gumbel) must be distributed as pi: the Gumbel-max trick, checked by counting.
+    generator = torch.Generator().manual_seed(4)
+    noise = UpdateNoise.sample(200_000, 3, 2, torch.device("cpu"), generator)
+    assert abs(noise.next_gumbel.mean().item() - 0.5772) < 0.01  # Euler-Mascheroni
+    assert abs(noise.next_gumbel.var().item() - math.pi**2 / 6) < 0.02
+    probs = torch.tensor([0.6, 0.3, 0.1])
+    counts = torch.bincount((probs.log() + noise.next_gumbel).argmax(-1), minlength=3)
+    torch.testing.assert_close(counts / counts.sum(), probs, rtol=0, atol=0.005)
+
+
 def test_entropy_schedule_switches_after_the_configured_epoch():
     agent = make_agent("fp32")
     for epoch in (0, 200):

@@ -16,8 +16,11 @@ HALF_LOG_TWO_PI = 0.5 * math.log(2.0 * math.pi)
 FP32_ONEDNN_MIN_ROWS = 256  # fewer fp32 rows go through addmm (see `linear`)
 CHUNK_ROWS = 5120  # frozen-critic rows per chunk: fewer, larger calls are faster (per-call cost dominates)
 # oneDNN compiles a bf16 matmul kernel for every new shape (about 3 ms each), so row counts that vary
-# from update to update are padded to a multiple of this: a few dozen shapes, each compiled once.
+# from update to update are padded to a multiple of a step: the target's sampled-head rows (about
+# B / K each) to 64, the frozen critics' minimum rows (0 to K x B) to 256, so that a few dozen shapes
+# occur, each compiled once.
 BF16_ROW_MULTIPLE = 64
+FROZEN_ROW_MULTIPLE = 256
 
 
 def linear(x: Tensor, weight_t: Tensor, bias: Tensor, relu: bool) -> Tensor:
@@ -36,9 +39,9 @@ def linear(x: Tensor, weight_t: Tensor, bias: Tensor, relu: bool) -> Tensor:
     return out.relu_() if relu else out
 
 
-def padded_rows(rows: Tensor, dtype: torch.dtype) -> Tensor:
-    """The row index `rows`, its first entry repeated to a multiple of BF16_ROW_MULTIPLE entries in bf16."""
-    padding = -len(rows) % BF16_ROW_MULTIPLE if dtype == torch.bfloat16 else 0
+def padded_rows(rows: Tensor, dtype: torch.dtype, multiple: int = BF16_ROW_MULTIPLE) -> Tensor:
+    """The row index `rows`, its first entry repeated to a multiple of `multiple` entries in bf16."""
+    padding = -len(rows) % multiple if dtype == torch.bfloat16 else 0
     return torch.cat([rows, rows[:1].expand(padding)])
 
 
@@ -169,7 +172,7 @@ class FrozenMinFunction(torch.autograd.Function):
                 rows = (minimum == m).nonzero().squeeze(1)
                 if len(rows) == 0:
                     continue
-                padded = padded_rows(rows, mw.dtype)
+                padded = padded_rows(rows, mw.dtype, FROZEN_ROW_MULTIPLE)
                 g = relu_masked_rows(h[-1], padded, mw.w_t[-1][m][0])  # d out / d (last pre-ReLU)
                 for layer in range(num_layers - 2, -1, -1):
                     g = torch.mm(g, mw.w_t[layer][m] if layer else mw.w_t[0][m][:, -x_dim:])

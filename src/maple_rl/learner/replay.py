@@ -25,6 +25,7 @@ class ReplayBuffer:
     """Fixed-capacity ring buffer in numpy; sampling (uniform, with replacement) uses its own RNG."""
 
     FIELDS = ("obs", "k", "x", "reward", "next_obs", "terminal")
+    VECTOR_FIELDS = ("obs", "x", "next_obs")
 
     def __init__(self, capacity: int, obs_dim: int, param_dim: int, seed: int = 0) -> None:
         if capacity < 1 or obs_dim < 1 or param_dim < 0:
@@ -33,13 +34,17 @@ class ReplayBuffer:
                 f"got {capacity}, {obs_dim}, {param_dim}"
             )
         self.capacity, self.obs_dim, self.param_dim = capacity, obs_dim, param_dim
-        # np.zeros maps pages lazily, so a 1e6 buffer costs memory only as it fills.
-        self.obs = np.zeros((capacity, obs_dim), np.float32)
-        self.k = np.zeros(capacity, np.int64)
-        self.x = np.zeros((capacity, param_dim), np.float32)
-        self.reward = np.zeros(capacity, np.float32)
-        self.next_obs = np.zeros((capacity, obs_dim), np.float32)
-        self.terminal = np.zeros(capacity, np.float32)
+        # One row per transition, the fields side by side (k as float32, exact below 2^24), so a batch is
+        # one gather of adjacent bytes, not six scattered ones. np.zeros maps pages lazily, so a 1e6
+        # buffer costs memory only as it fills.
+        widths = {"obs": obs_dim, "k": 1, "x": param_dim, "reward": 1, "next_obs": obs_dim, "terminal": 1}
+        self.rows = np.zeros((capacity, sum(widths.values())), np.float32)
+        self.columns: dict[str, slice | int] = {}  # vector fields a slice of columns, scalars one column
+        start = 0
+        for name, width in widths.items():
+            self.columns[name] = slice(start, start + width) if name in self.VECTOR_FIELDS else start
+            start += width
+            setattr(self, name, self.rows[:, self.columns[name]])  # views into self.rows
         self.pointer = 0  # next slot to write
         self.size = 0
         self.rng = np.random.default_rng(seed)
@@ -70,11 +75,15 @@ class ReplayBuffer:
         if self.size == 0:
             raise ValueError("cannot sample from an empty replay buffer: add transitions first")
         index = self.rng.integers(0, self.size, batch_size)
-        return Batch(*(torch.from_numpy(getattr(self, name)[index]).to(device) for name in self.FIELDS))
+        rows = torch.from_numpy(self.rows[index]).to(device)
+        fields = {name: rows[:, column] for name, column in self.columns.items()}
+        fields["k"] = fields["k"].long()
+        return Batch(**fields)
 
     def state_dict(self) -> dict:
         """The stored transitions (only the filled part), the write position and the RNG state."""
         state = {name: getattr(self, name)[: self.size].copy() for name in self.FIELDS}
+        state["k"] = state["k"].astype(np.int64)
         state.update(
             capacity=self.capacity,
             obs_dim=self.obs_dim,

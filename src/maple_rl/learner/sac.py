@@ -52,11 +52,12 @@ class UpdateNoise:
         def normal(*shape: int) -> Tensor:
             return torch.randn(*shape, device=device, generator=generator)
 
-        exponential = torch.empty(batch_size, num_primitives, device=device).exponential_(generator=generator)
+        # -log(-log U): torch's exponential_ is a scalar loop on the CPU, 5x slower than rand and two logs.
+        uniform = torch.rand(batch_size, num_primitives, device=device, generator=generator)
         return UpdateNoise(
             policy_eps=normal(num_primitives, batch_size, param_dim),
             next_eps=normal(batch_size, param_dim),
-            next_gumbel=-exponential.log(),
+            next_gumbel=uniform.log_().neg_().log_().neg_(),
         )
 
 
