@@ -15,7 +15,7 @@ LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0
 HALF_LOG_TWO_PI = 0.5 * math.log(2.0 * math.pi)
 FP32_ONEDNN_MIN_ROWS = 256  # fewer fp32 rows go through addmm (see `linear`)
 CHUNK_ROWS = 5120  # frozen-critic rows per chunk: fewer, larger calls are faster (per-call cost dominates)
-# oneDNN compiles a bf16 matmul kernel for every new shape (about 3 ms each), so row counts that vary
+# oneDNN compiles a bf16 matmul kernel for every new shape (1-3 ms each), so row counts that vary
 # from update to update are padded to a multiple of a step: the target's sampled-head rows (about
 # B / K each) to 64, the frozen critics' minimum rows (0 to K x B) to 256, so that a few dozen shapes
 # occur, each compiled once.

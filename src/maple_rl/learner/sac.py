@@ -2,9 +2,11 @@
 
 The update is the original MAPLE loss (full expectation over primitives for the policy and
 temperature losses, one sampled (k', x') for the Q target), computed fast:
-- the K parameter heads and the twin Q functions are stacked networks, one batched matmul per layer;
-- on the policy path Q is frozen (no weight gradients; gradients still flow into the parameters x);
-- the target runs only the sampled head on its own rows (`networks.padded_rows`);
+- the K parameter heads and the twin Q functions are stacked networks, one autograd node each;
+- on the policy path Q is frozen and only its minimum is differentiated, into the parameters x
+  (`networks.FrozenMinFunction`);
+- the target needs the task policy on s' and only the sampled head k'_i on each s'_i: those rows
+  ride along in the policy's own matmuls, without gradients (`StackedMLP.forward_with_constants`);
 - all five losses come from one forward pass and share one backward and one fused Adam step (their
   parameter sets are disjoint, so this equals stepping the optimizers one after another);
 - bf16 matmuls and activations where the hardware has bf16 matrix units (weights, losses, Adam in fp32).
