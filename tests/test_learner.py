@@ -18,6 +18,7 @@ from maple_rl.learner.networks import (
     split_gaussian,
     tanh_gaussian_log_prob,
 )
+from maple_rl.learner.policy_objective import PolicyObjective, tanh_gaussian_sample
 from maple_rl.learner.precision import cpu_has_bf16
 from maple_rl.learner.reference import ReferenceHybridSAC
 from maple_rl.learner.sac import LOSS_KEYS
@@ -342,7 +343,7 @@ def test_constant_rows_ride_along_without_changing_outputs_or_gradients():
         torch.testing.assert_close(output, net.forward_member(m, constant), rtol=1e-12, atol=1e-12)
 
 
-def test_frozen_critic_minimum_gradients_formed_in_forward_match_finite_differences(monkeypatch):
+def test_frozen_critic_minimum_and_its_x_gradient_match_autograd(monkeypatch):
     monkeypatch.setattr(networks, "CHUNK_ROWS", 3)  # 7 rows: chunks of 3, 3 and 1
     torch.manual_seed(1)
     critic = StackedMLP(2, 5, 1, 8, 2, 0.5, torch.float64).double()
@@ -352,11 +353,57 @@ def test_frozen_critic_minimum_gradients_formed_in_forward_match_finite_differen
         torch.randn(7, 3, dtype=torch.float64),
         torch.randn(7, 2, dtype=torch.float64, requires_grad=True),
     )
-    both = critic(torch.cat([prefix, x], -1).detach())[..., 0]
+    both = critic(torch.cat([prefix, x], -1))[..., 0]
     assert 0 < (both[0] < both[1]).sum() < 7  # each member gives the minimum of some rows
-    torch.testing.assert_close(critic.frozen_min(prefix, x), both.min(0).values, rtol=1e-12, atol=1e-12)
-    assert torch.autograd.gradcheck(lambda x: critic.frozen_min(prefix, x), (x,))
-    assert all(param.grad is None for param in critic.parameters())
+    (expected_x_grad,) = torch.autograd.grad(both.min(0).values.sum(), x)
+    values, x_grad = critic.frozen_min(prefix, x)
+    torch.testing.assert_close(values, both.min(0).values, rtol=1e-12, atol=1e-12)
+    torch.testing.assert_close(x_grad, expected_x_grad, rtol=1e-12, atol=1e-12)
+    assert not values.requires_grad and all(param.grad is None for param in critic.parameters())
+
+
+def plain_policy_objective(heads, log_pi_s, noise, q, q_x_grad, alpha_s, alpha_p):
+    """The policy objective as autograd sees it in the reference, the critic's x gradient injected."""
+    mean, log_std = split_gaussian(heads)
+    pre_tanh = mean + log_std.exp() * noise
+    log_pi_p = tanh_gaussian_log_prob(noise, log_std, pre_tanh)
+    x = torch.tanh(pre_tanh)
+    q_new = q + ((x - x.detach()) * q_x_grad).sum(-1)  # value q, gradient q_x_grad
+    weights = log_pi_s.exp()
+    loss = (weights * (alpha_p * log_pi_p + alpha_s * log_pi_s - q_new)).sum(0).mean()
+    return loss, (weights * log_pi_s).sum(0).mean(), (weights * log_pi_p).sum(0).mean()
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])  # the numba passes; torch's formulas
+def test_policy_objective_gradients_match_autograd_of_the_plain_loss(dtype):
+    g = torch.Generator().manual_seed(3)
+    heads = torch.randn(K, 64, 2 * P, generator=g, dtype=torch.float64) * 2
+    heads[0, :4, P] = torch.tensor([-25.0, 3.0, -20.0, 2.0])  # log-std clamped, and at both bounds
+    heads[1, :2, 0] = torch.tensor([-30.0, 30.0])  # tanh saturated: softplus past its threshold
+    log_pi_s = torch.log_softmax(torch.randn(K, 64, generator=g, dtype=torch.float64), 0)
+    noise, q_x_grad = (torch.randn(K, 64, P, generator=g, dtype=torch.float64) for _ in range(2))
+    q, alpha_s, alpha_p = torch.randn(K, 64, generator=g, dtype=torch.float64), 0.3, 0.7
+    inputs = [heads.requires_grad_(), log_pi_s.requires_grad_()]
+    expected = plain_policy_objective(*inputs, noise, q, q_x_grad, alpha_s, alpha_p)
+    expected_grads = torch.autograd.grad(expected[0], inputs)
+    ours = [t.detach().to(dtype).requires_grad_() for t in inputs]
+    sample = tanh_gaussian_sample(ours[0].detach(), noise.to(dtype))
+    got = PolicyObjective.apply(
+        *ours,
+        noise.to(dtype),
+        sample,
+        q.to(dtype),
+        q_x_grad.to(dtype),
+        torch.tensor(alpha_s, dtype=torch.float64),
+        torch.tensor(alpha_p, dtype=torch.float64),
+    )
+    assert not got[1].requires_grad and not got[2].requires_grad
+    got_grads = torch.autograd.grad(got[0], ours)
+    tolerance = 1e-8 if dtype == torch.float64 else 2e-5  # d/du as 2 tanh(u), not via softplus
+    for value, reference in [*zip(got, expected, strict=True), *zip(got_grads, expected_grads, strict=True)]:
+        scale = reference.abs().max().item()
+        torch.testing.assert_close(value.double(), reference.detach(), rtol=tolerance, atol=tolerance * scale)
+    assert torch.equal(got_grads[0][0, :2, P], torch.zeros(2, dtype=dtype))  # no gradient where clamped
 
 
 def test_bf16_relu_backward_kernels_equal_torchs_threshold_backward():

@@ -26,7 +26,7 @@ from maple_rl.learner.threads import resolve_threads
 OBS_DIM, NUM_PRIMITIVES, PARAM_DIM = 21, 5, 7
 REPLAY_SIZE = 20_000
 # Updates before timing: oneDNN compiles a kernel the first time it meets a matmul shape (about 1 ms),
-# and the frozen critics' row split (`networks.FrozenMinFunction`) meets most of its padded sizes in the
+# and the frozen critics' row split (`StackedMLP.frozen_min`) meets most of its padded sizes in the
 # first few dozen updates; an epoch's 1,000 updates pay that once.
 WARMUP_UPDATES = 30
 ROUND_UPDATES = 5  # updates per learner per alternating round

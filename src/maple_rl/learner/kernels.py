@@ -5,7 +5,7 @@ torch's bf16 elementwise kernels are slow on the CPU: masking a (1024, 256) grad
 about 20 us for a copy of the same tensor. Masking is a comparison of 16-bit patterns, so these
 kernels do it on the raw bits and add the bias gradient's fp32 column sums in the same pass (about
 20 us masked, 30 us with the sums). The frozen critics backpropagate only some rows of an activation
-(`networks.FrozenMinFunction`), so the masks can read the activation through a row index instead
+(`StackedMLP.frozen_min`), so the masks can read the activation through a row index instead
 of a gathered copy. Other dtypes and devices use torch's kernels: same values, the sums in another order.
 """
 

@@ -138,56 +138,6 @@ class StackedMLPFunction(torch.autograd.Function):
         return (x_grad, None, None, *grad_w, *grad_b)
 
 
-class FrozenMinFunction(torch.autograd.Function):
-    """The minimum over a frozen StackedMLP's one-output members, on inputs (prefix | x) of which only
-    the trailing columns x need gradients (the twin critics on the policy path, min(Q1, Q2)).
-
-    A row's gradient reaches x only through the member that gave its minimum, so after evaluating
-    every member on every row, each member backpropagates only its own minimum rows (about half of
-    them), and its first layer only into the x columns. With one output per row, the gradient of row r's
-    x is grad_out[r] times d out_r / d x_r, which does not depend on grad_out: forward forms it, in row
-    chunks of CHUNK_ROWS, and keeps no activations; backward is a row scaling. The same arithmetic as
-    backpropagating through the layers, in another order.
-    """
-
-    @staticmethod
-    def forward(ctx, prefix: Tensor, x: Tensor, mw: MemberWeights, *params: Tensor) -> Tensor:
-        num_layers, x_dim = mw.num_layers, x.shape[-1]
-        inputs = torch.cat([prefix.to(mw.dtype), x.detach().to(mw.dtype)], dim=-1)
-        values = torch.empty(
-            len(x), dtype=torch.promote_types(params[0].dtype, torch.float32), device=x.device
-        )
-        input_grad = torch.empty_like(x)
-        for start in range(0, len(x), CHUNK_ROWS):
-            chunk = slice(start, start + CHUNK_ROWS)
-            hidden, outputs = [], []  # hidden[m][l]: member m's layer-l input
-            for m in range(mw.num_members):
-                h = [inputs[chunk]]
-                for layer in range(num_layers - 1):
-                    h.append(linear(h[layer], mw.w_t[layer][m], mw.b[layer][m], relu=True))
-                outputs.append(scalar_output(h[-1], mw.w_t[-1][m][0], mw.b[-1][m]))
-                hidden.append(h)
-            values[chunk], minimum = torch.stack(outputs).min(dim=0)
-            for m, h in enumerate(hidden):
-                rows = (minimum == m).nonzero().squeeze(1)
-                if len(rows) == 0:
-                    continue
-                padded = padded_rows(rows, mw.dtype, FROZEN_ROW_MULTIPLE)
-                g = relu_masked_rows(h[-1], padded, mw.w_t[-1][m][0])  # d out / d (last pre-ReLU)
-                for layer in range(num_layers - 2, -1, -1):
-                    g = torch.mm(g, mw.w_t[layer][m] if layer else mw.w_t[0][m][:, -x_dim:])
-                    if layer > 0:
-                        relu_backward_(g, h[layer], rows=padded)
-                input_grad[start + rows] = g[: len(rows)].to(x.dtype)
-        ctx.save_for_backward(input_grad)
-        return values.to(params[0].dtype)
-
-    @staticmethod
-    def backward(ctx, grad_out: Tensor) -> tuple:
-        (input_grad,) = ctx.saved_tensors
-        return (None, grad_out[:, None] * input_grad, *([None] * (len(ctx.needs_input_grad) - 2)))
-
-
 class StackedMLP(nn.Module):
     """`num_members` independent ReLU MLPs of one shape, stored as stacked weights (n, in, out).
 
@@ -248,13 +198,48 @@ class StackedMLP(nn.Module):
         )
         return out, constant_outputs
 
-    def frozen_min(self, prefix: Tensor, x: Tensor) -> Tensor:
-        """(B,) min over the members of their one output on concat(prefix, x), each (B, .), with the
-        weights frozen: gradients flow into x only (`FrozenMinFunction`)."""
+    @torch.no_grad()
+    def frozen_min(self, prefix: Tensor, x: Tensor) -> tuple[Tensor, Tensor]:
+        """((B,) min over the members of their one output on concat(prefix, x), each (B, .), and (B, x_dim)
+        its gradient with respect to x), the weights frozen (the twin critics on the policy path).
+
+        A row's gradient reaches x only through the member that gave its minimum, so after evaluating
+        every member on every row, each member backpropagates only its own minimum rows (about half of
+        them), and its first layer only into the x columns. With one output per row, that gradient does
+        not depend on the loss: it is formed here, in row chunks of CHUNK_ROWS, and no activations are
+        kept (`policy_objective.PolicyObjective` applies it).
+        """
         if self.weights[-1].shape[-1] != 1:
             raise ValueError("frozen_min needs members with one output")
-        params = [p.detach() for p in (*self.weights, *self.biases)]
-        return FrozenMinFunction.apply(prefix, x, self.member_weights(), *params)
+        mw, x_dim = self.member_weights(), x.shape[-1]
+        num_layers = mw.num_layers
+        inputs = torch.cat([prefix.to(mw.dtype), x.to(mw.dtype)], dim=-1)
+        values = torch.empty(
+            len(x), dtype=torch.promote_types(self.weights[0].dtype, torch.float32), device=x.device
+        )
+        x_grad = torch.empty_like(x)
+        for start in range(0, len(x), CHUNK_ROWS):
+            chunk = slice(start, start + CHUNK_ROWS)
+            hidden, outputs = [], []  # hidden[m][l]: member m's layer-l input
+            for m in range(mw.num_members):
+                h = [inputs[chunk]]
+                for layer in range(num_layers - 1):
+                    h.append(linear(h[layer], mw.w_t[layer][m], mw.b[layer][m], relu=True))
+                outputs.append(scalar_output(h[-1], mw.w_t[-1][m][0], mw.b[-1][m]))
+                hidden.append(h)
+            values[chunk], minimum = torch.stack(outputs).min(dim=0)
+            for m, h in enumerate(hidden):
+                rows = (minimum == m).nonzero().squeeze(1)
+                if len(rows) == 0:
+                    continue
+                padded = padded_rows(rows, mw.dtype, FROZEN_ROW_MULTIPLE)
+                g = relu_masked_rows(h[-1], padded, mw.w_t[-1][m][0])  # d out / d (last pre-ReLU)
+                for layer in range(num_layers - 2, -1, -1):
+                    g = torch.mm(g, mw.w_t[layer][m] if layer else mw.w_t[0][m][:, -x_dim:])
+                    if layer > 0:
+                        relu_backward_(g, h[layer], rows=padded)
+                x_grad[start + rows] = g[: len(rows)].to(x.dtype)
+        return values.to(self.weights[0].dtype), x_grad
 
     @torch.no_grad()
     def forward_member(self, member: int, x: Tensor, dtype: torch.dtype | None = None) -> Tensor:

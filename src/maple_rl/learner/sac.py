@@ -4,7 +4,8 @@ The update is the original MAPLE loss (full expectation over primitives for the 
 temperature losses, one sampled (k', x') for the Q target), computed fast:
 - the K parameter heads and the twin Q functions are stacked networks, one autograd node each;
 - on the policy path Q is frozen and only its minimum is differentiated, into the parameters x
-  (`networks.FrozenMinFunction`);
+  (`StackedMLP.frozen_min`), and the policy objective over all K heads, sample and tanh correction
+  included, is one node with hand-derived gradients (`policy_objective.PolicyObjective`);
 - the target needs the task policy on s' and only the sampled head k'_i on each s'_i: those rows
   ride along in the policy's own matmuls, without gradients (`StackedMLP.forward_with_constants`);
 - all five losses come from one forward pass and share one backward and one fused Adam step (their
@@ -28,8 +29,8 @@ from maple_rl.learner.networks import (
     StackedMLP,
     padded_rows,
     split_gaussian,
-    tanh_gaussian_log_prob,
 )
+from maple_rl.learner.policy_objective import PolicyObjective, tanh_gaussian_sample
 from maple_rl.learner.precision import use_bf16
 from maple_rl.learner.replay import Batch
 from maple_rl.learner.threads import one_thread
@@ -208,13 +209,11 @@ class HybridSAC:
             next_output = torch.empty(B, 2 * self.param_dim, device=self.device)
             for (rows, count), output in zip(next_rows, next_heads, strict=True):
                 next_output[rows[:count]] = output[:count]
-            next_mean, next_log_std = split_gaussian(next_output)
-            next_pre_tanh = next_mean + next_log_std.exp() * noise.next_eps
-            next_log_pi_p = tanh_gaussian_log_prob(noise.next_eps, next_log_std, next_pre_tanh)
+            next_sample = tanh_gaussian_sample(next_output, noise.next_eps)
             next_log_pi_s = next_log_probs.gather(-1, next_k[:, None]).squeeze(-1)
-            next_input = q_input(batch.next_obs, self.one_hots[next_k], torch.tanh(next_pre_tanh))
+            next_input = q_input(batch.next_obs, self.one_hots[next_k], next_sample.x)
             next_q = self.q_target(next_input).min(dim=0).values.squeeze(-1)
-            soft_value = next_q - alpha_p * next_log_pi_p - alpha_s * next_log_pi_s
+            soft_value = next_q - alpha_p * next_sample.log_prob - alpha_s * next_log_pi_s
             q_target = batch.reward + self.config.gamma * (1.0 - batch.terminal) * soft_value
 
         # Critics on the replayed actions.
@@ -223,18 +222,21 @@ class HybridSAC:
         q2_loss = (q_pred[1] - q_target).square().mean()
 
         # Policy: all K heads at once, one reparameterised x_k each, scored by the frozen critics.
-        weights = log_pi_s.exp()  # pi(k | s), not detached
-        mean, log_std = split_gaussian(heads)  # (K, B, P)
-        pre_tanh = mean + log_std.exp() * noise.policy_eps
-        log_pi_p = tanh_gaussian_log_prob(noise.policy_eps, log_std, pre_tanh)  # (K, B)
+        sample = tanh_gaussian_sample(heads, noise.policy_eps)  # (K, B, P)
         every_k_state = torch.cat([batch.obs.expand(K, B, -1), self.one_hots[:, None, :].expand(K, B, K)], -1)
-        q_new = self.q.frozen_min(every_k_state.view(K * B, -1), torch.tanh(pre_tanh).view(K * B, -1))
-        q_new = q_new.view(K, B)
-        policy_loss = (weights * (alpha_p * log_pi_p + alpha_s * log_pi_s - q_new)).sum(0).mean()
+        q_new, q_x_grad = self.q.frozen_min(every_k_state.view(K * B, -1), sample.x.view(K * B, -1))
+        policy_loss, expected_log_pi_s, expected_log_pi_p = PolicyObjective.apply(
+            heads,
+            log_pi_s,
+            noise.policy_eps,
+            sample,
+            q_new.view(K, B),
+            q_x_grad.view(K, B, -1),
+            alpha_s,
+            alpha_p,
+        )
 
-        # Temperatures: pi-weighted expectations over primitives, detached.
-        expected_log_pi_s = (weights * log_pi_s).sum(0).mean()
-        expected_log_pi_p = (weights * log_pi_p).sum(0).mean()
+        # Temperatures: pi-weighted expectations over primitives (without gradients).
         alpha_s_loss = -self.log_alpha_s * (expected_log_pi_s + self.target_entropy_s).detach()
         alpha_p_loss = -self.log_alpha_p * (expected_log_pi_p + self.target_entropy_p).detach()
         return {
@@ -245,8 +247,8 @@ class HybridSAC:
             "alpha_p_loss": alpha_p_loss,
             "alpha_s": alpha_s,
             "alpha_p": alpha_p,
-            "entropy_s": -expected_log_pi_s.detach(),
-            "entropy_p": -expected_log_pi_p.detach(),
+            "entropy_s": -expected_log_pi_s,
+            "entropy_p": -expected_log_pi_p,
             "q_mean": q_pred.detach().mean(),
         }
 
