@@ -223,7 +223,10 @@ class HybridSAC:
 
         # Policy: all K heads at once, one reparameterised x_k each, scored by the frozen critics.
         sample = tanh_gaussian_sample(heads, noise.policy_eps)  # (K, B, P)
-        every_k_state = torch.cat([batch.obs.expand(K, B, -1), self.one_hots[:, None, :].expand(K, B, K)], -1)
+        dtype = self.q.compute_dtype  # the critics' input is cast to it anyway: cast the K x smaller parts
+        every_k_state = torch.cat(
+            [batch.obs.to(dtype).expand(K, B, -1), self.one_hots.to(dtype)[:, None, :].expand(K, B, K)], -1
+        )
         q_new, q_x_grad = self.q.frozen_min(every_k_state.view(K * B, -1), sample.x.view(K * B, -1))
         policy_loss, expected_log_pi_s, expected_log_pi_p = PolicyObjective.apply(
             heads,
@@ -260,8 +263,7 @@ class HybridSAC:
         sum(losses[key] for key in LOSS_KEYS).backward()
         self.optimizer.step()
         with torch.no_grad():
-            for target, source in zip(self.q_target.parameters(), self.q.parameters(), strict=True):
-                target.lerp_(source, self.config.tau)
+            torch._foreach_lerp_(list(self.q_target.parameters()), list(self.q.parameters()), self.config.tau)
         return dict(
             zip(losses, torch.stack([value.detach() for value in losses.values()]).tolist(), strict=True)
         )
