@@ -379,7 +379,9 @@ def test_policy_objective_gradients_match_autograd_of_the_plain_loss(dtype):
     g = torch.Generator().manual_seed(3)
     heads = torch.randn(K, 64, 2 * P, generator=g, dtype=torch.float64) * 2
     heads[0, :4, P] = torch.tensor([-25.0, 3.0, -20.0, 2.0])  # log-std clamped, and at both bounds
-    heads[1, :2, 0] = torch.tensor([-30.0, 30.0])  # tanh saturated: softplus past its threshold
+    heads[1, :3, 0] = torch.tensor(
+        [-30.0, 30.0, -60.0]
+    )  # tanh saturated, past softplus's threshold, exp(-2u) inf
     log_pi_s = torch.log_softmax(torch.randn(K, 64, generator=g, dtype=torch.float64), 0)
     noise, q_x_grad = (torch.randn(K, 64, P, generator=g, dtype=torch.float64) for _ in range(2))
     q, alpha_s, alpha_p = torch.randn(K, 64, generator=g, dtype=torch.float64), 0.3, 0.7

@@ -33,6 +33,9 @@ from maple_rl.learner.networks import (
 )
 
 SOFTPLUS_THRESHOLD = 20.0  # torch's softplus returns its input above this
+# Reordering and contraction for vectorised sums, but no assumption of finite values: exp(-2u)
+# overflows to inf for u below about -44, where the pass takes -2u instead.
+FAST_MATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 
 
 @functools.cache
@@ -44,7 +47,7 @@ def _numba_kernels() -> tuple:
     two, one, zero = f32(2.0), f32(1.0), f32(0.0)
     low, high, threshold = f32(LOG_STD_MIN), f32(LOG_STD_MAX), f32(SOFTPLUS_THRESHOLD)
 
-    @numba.njit(cache=True, nogil=True, boundscheck=False, fastmath=True)
+    @numba.njit(cache=True, nogil=True, boundscheck=False, fastmath=FAST_MATH)
     def log_prob_sums(
         pre_tanh: np.ndarray,
         log1p_exp: np.ndarray,
@@ -62,7 +65,7 @@ def _numba_kernels() -> tuple:
                 total += two * (u_r[j] + softplus) - half * n_r[j] * n_r[j] - s_r[j]
             out[r] = total
 
-    @numba.njit(cache=True, nogil=True, boundscheck=False, fastmath=True)
+    @numba.njit(cache=True, nogil=True, boundscheck=False, fastmath=FAST_MATH)
     def objective(
         weights: np.ndarray,
         log_pi_s: np.ndarray,
