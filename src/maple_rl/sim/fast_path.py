@@ -371,28 +371,24 @@ class FastPath:
         """One control step toward the absolute goal `command` (yaw already rate-limited), as env.step."""
         env = self.sim_env
         sim = env.sim
-        robot = env.robots[0]
         law = self._live_law()
         action = command.to_osc_action()[: env.action_dim]
-        if not self._controller.new_update:
-            # Right after a reset, robosuite's first substep uses the state its controller cached when
-            # it was built (before the gripper was posed): let robosuite run that control step itself.
-            env.step(action)
-            self._last_goal = None
-            return
-        gripper_ctrl = np.zeros(len(self._gripper_actuators))
-        if len(self._gripper_actuators):
-            # The gripper's command, exactly as robosuite's composite controller forms it.
-            gripper = robot.part_controllers[self._gripper_part]
-            gripper.set_goal(robot.gripper[self.arm].format_action(action[6:]))
-            gripper_ctrl = np.clip(
-                gripper.run_controller(),
-                sim.model.actuator_ctrlrange[self._gripper_actuators, 0],
-                sim.model.actuator_ctrlrange[self._gripper_actuators, 1],
-            )
+        env.timestep += 1
+        if self._controller.new_update:
+            gripper_ctrl = self._gripper_ctrl(action)
+            substeps = self.substeps
+        else:
+            # Right after a reset, robosuite's controller runs its first substep on the state it cached
+            # when it was built (before the gripper was posed): that substep is robosuite's own, as in
+            # env.step; the kernel runs the others with the gripper command robosuite formed.
+            sim.step1()
+            env._pre_action(action, True)
+            sim.step2()
+            env._update_observables()
+            gripper_ctrl = np.array(sim.data.ctrl[self._gripper_actuators])
+            substeps = self.substeps - 1
         goal_pos = np.array(action[:3])
         goal_ori = Rotation.from_rotvec(action[3:6]).as_matrix()
-        env.timestep += 1
         model = sim.model._model
         arguments = (law, self._arm_actuators, self._gripper_actuators, goal_pos, goal_ori, gripper_ctrl)
         arguments += (self._mjdata, self._work)
@@ -400,12 +396,12 @@ class FastPath:
             flags = model.opt.disableflags
             model.opt.disableflags = flags | SENSORS_OFF
             try:
-                _control_step(model._address, sim.data._data._address, self.substeps - 1, *arguments)
+                _control_step(model._address, sim.data._data._address, substeps - 1, *arguments)
             finally:
                 model.opt.disableflags = flags
             _control_step(model._address, sim.data._data._address, 1, *arguments)
         else:
-            _control_step(model._address, sim.data._data._address, self.substeps, *arguments)
+            _control_step(model._address, sim.data._data._address, substeps, *arguments)
         env.cur_time += env.control_timestep
         # Reward bookkeeping with side effects (done flag, some tasks' internal state) as env.step does.
         if self._defer_post_action:
@@ -413,6 +409,17 @@ class FastPath:
         else:
             env._post_action(action)
         self._last_goal = (goal_pos, goal_ori)
+
+    def _gripper_ctrl(self, action: np.ndarray) -> np.ndarray:
+        """The gripper actuators' controls for `action`, exactly as robosuite's composite controller forms
+        them (constant over a control step's substeps)."""
+        if not len(self._gripper_actuators):
+            return np.zeros(0)
+        robot, ctrlrange = self.sim_env.robots[0], self.sim_env.sim.model.actuator_ctrlrange
+        gripper = robot.part_controllers[self._gripper_part]
+        gripper.set_goal(robot.gripper[self.arm].format_action(action[6:]))
+        actuators = self._gripper_actuators
+        return np.clip(gripper.run_controller(), ctrlrange[actuators, 0], ctrlrange[actuators, 1])
 
     def sync(self) -> OrderedDict:
         """Bring robosuite's controller and observations up to date; return the observations."""
