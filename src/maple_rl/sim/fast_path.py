@@ -392,7 +392,7 @@ class FastPath:
         model = sim.model._model
         arguments = (law, self._arm_actuators, self._gripper_actuators, goal_pos, goal_ori, gripper_ctrl)
         arguments += (self._mjdata, self._work)
-        if self._defer_post_action:
+        if self._defer_post_action and substeps:
             flags = model.opt.disableflags
             model.opt.disableflags = flags | SENSORS_OFF
             try:
