@@ -90,5 +90,7 @@ def run_sim_bench(args: argparse.Namespace) -> dict:
         "physics_only": {"steps_per_s": physics["steps_per_s"]},
         "speedup": fast["steps_per_s"] / reference["steps_per_s"],
         "fast_share_of_physics_floor": fast["steps_per_s"] / physics["steps_per_s"],
+        # The speedup a fast path with no cost besides mj_step would reach: the ceiling of `speedup`.
+        "physics_floor_speedup": physics["steps_per_s"] / reference["steps_per_s"],
         "control_freq_hz": 10,
     }
