@@ -19,7 +19,7 @@ from maple_rl.learner.networks import (
     tanh_gaussian_log_prob,
 )
 from maple_rl.learner.policy_objective import PolicyObjective, tanh_gaussian_sample
-from maple_rl.learner.precision import cpu_has_bf16
+from maple_rl.learner.precision import BF16_OVERRIDE, ISA_FLAGS, cpu_has_bf16, cpu_info
 from maple_rl.learner.reference import ReferenceHybridSAC
 from maple_rl.learner.sac import LOSS_KEYS
 from maple_rl.learner.threads import one_thread, resolve_threads, update_is_thread_invariant
@@ -119,12 +119,27 @@ def test_fp32_losses_and_gradients_match_the_reference():
     assert min(cosines.values()) > 0.999999, cosines
 
 
+@pytest.mark.skipif(not cpu_has_bf16(), reason="needs a CPU with bf16 units (AMX-BF16 or AVX512-BF16)")
 def test_bf16_losses_and_gradients_stay_close_to_the_fp32_reference():
     # Documented bf16 tolerance: losses within 5e-4 relative, each network's gradient cosine >= 0.9999
     # (measured over seeds 0-2: losses within 8e-5, cosines >= 0.99997).
     loss_errors, cosines = compare_with_reference("bf16", seed=1)
     assert max(loss_errors.values()) < 5e-4, loss_errors
     assert min(cosines.values()) >= 0.9999, cosines
+
+
+def test_without_bf16_units_auto_is_fp32_and_bf16_is_a_clear_error(monkeypatch):
+    # The AVX2-only CPU's path, forced on any CPU: "auto" trains in fp32, "bf16" names what to use.
+    monkeypatch.setenv(BF16_OVERRIDE, "0")
+    assert not cpu_has_bf16() and cpu_info()["cpu_bf16"] is False
+    assert not make_agent("auto").bf16
+    with pytest.raises(ValueError, match="use 'auto' .* or 'fp32'"):
+        make_agent("bf16")
+
+
+def test_cpu_info_names_the_cpu_and_its_instruction_set():
+    info = cpu_info()
+    assert info["cpu_model"] and info["cpu_isa"] in (*ISA_FLAGS, "other")
 
 
 def test_fp32_updates_match_the_reference_step_for_step():

@@ -29,6 +29,7 @@ from pathlib import Path
 
 from maple_rl.learner import ReplayBuffer
 from maple_rl.learner.allocator import loaded_allocator
+from maple_rl.learner.precision import cpu_info
 from maple_rl.learner.threads import resolve_threads
 from maple_rl.training.checkpoint import load_checkpoint
 from maple_rl.training.config import apply_overrides, load_preset
@@ -45,7 +46,8 @@ def run_epoch_bench(args: argparse.Namespace) -> dict:
     settings = {"task": args.task, "device": args.device, "precision": args.precision, "seed": args.seed}
     sync = _in_fresh_process(settings, scale, False)
     pipelined = _in_fresh_process(settings, scale, True)
-    return {**sync, "pipelined": pipelined, "speedup": round(sync["epoch_s"] / pipelined["epoch_s"], 3)}
+    speedup = round(sync["epoch_s"] / pipelined["epoch_s"], 3)
+    return {**sync, "pipelined": pipelined, "speedup": speedup, **cpu_info()}
 
 
 def measure_epoch(settings: dict, scale: float, pipelined: bool) -> dict:

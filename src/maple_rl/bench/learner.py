@@ -18,7 +18,7 @@ import torch
 
 from maple_rl.learner import HybridSAC, ReplayBuffer, SACConfig, UpdateNoise
 from maple_rl.learner.allocator import loaded_allocator
-from maple_rl.learner.precision import bf16_supported
+from maple_rl.learner.precision import bf16_supported, cpu_info
 from maple_rl.learner.reference import ReferenceHybridSAC
 from maple_rl.learner.sac import LOSS_KEYS
 from maple_rl.learner.threads import resolve_threads
@@ -128,6 +128,7 @@ def run_learner_bench(args: argparse.Namespace) -> dict:
         "precision": "bf16" if agent.bf16 else "fp32",
         "bf16_hardware": bf16_supported(device),
         "device": str(device),
+        **cpu_info(),
         "threads": torch.get_num_threads(),
         "allocator": loaded_allocator(),
         "updates": args.updates,

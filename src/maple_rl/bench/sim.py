@@ -10,6 +10,7 @@ import mujoco
 import numpy as np
 
 import maple_rl
+from maple_rl.learner.precision import cpu_info
 from maple_rl.sim.env import PrimitiveEnv
 
 WARMUP_PRIMITIVES = 5  # numba JIT and robosuite's first-use compilation
@@ -93,4 +94,5 @@ def run_sim_bench(args: argparse.Namespace) -> dict:
         # The speedup a fast path with no cost besides mj_step would reach: the ceiling of `speedup`.
         "physics_floor_speedup": physics["steps_per_s"] / reference["steps_per_s"],
         "control_freq_hz": 10,
+        **cpu_info(),
     }

@@ -227,7 +227,7 @@ def config_from_dict(data: dict[str, Any]) -> TrainConfig:
     sections = {"env": EnvConfig, "sac": SACConfig, "prior": PriorConfig}
     kwargs: dict[str, Any] = {}
     for key, value in data.items():
-        if key == "maple_rl_version":
+        if key in ("maple_rl_version", "platform"):  # where the run was made, not how
             continue
         if key in sections:
             kwargs[key] = _section_from_dict(sections[key], value, key)

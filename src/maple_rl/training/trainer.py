@@ -31,6 +31,7 @@ from tqdm import tqdm
 
 import maple_rl
 from maple_rl.learner import HybridSAC, ReplayBuffer
+from maple_rl.learner.precision import cpu_info
 from maple_rl.learner.threads import resolve_threads, set_threads, update_is_thread_invariant
 from maple_rl.training.async_collector import PipelinedExploration
 from maple_rl.training.checkpoint import find_checkpoint, load_checkpoint, save_checkpoint
@@ -393,7 +394,11 @@ def _new_run_dir(out: Path, cfg: TrainConfig) -> Path:
 
 
 def _write_config(run_dir: Path, cfg: TrainConfig) -> None:
-    data = {**dataclasses.asdict(cfg), "maple_rl_version": maple_rl.__version__}
+    data = {
+        **dataclasses.asdict(cfg),
+        "maple_rl_version": maple_rl.__version__,
+        "platform": {**cpu_info(), "torch_threads": resolve_threads(cfg.torch_threads)},
+    }
     (run_dir / "config.json").write_text(json.dumps(data, indent=2))
 
 
