@@ -11,6 +11,7 @@ import numpy as np
 from maple_rl.sim.affordance import FORMULAS, affordance_score
 from maple_rl.sim.controller import CONTROL_FREQ, Command, limited_yaw, yaw_of, yaw_osc_config
 from maple_rl.sim.fast_path import FastPath
+from maple_rl.sim.gripper import GripperRamp, stiffen_fingers
 from maple_rl.sim.primitives import PARAM_DIM, RobotState, primitive_class
 from maple_rl.sim.primitives.base import GRIPPER, POS, PUSH_DELTA, YAW, yaw_to_unit
 from maple_rl.sim.robosuite_setup import import_robosuite
@@ -101,10 +102,14 @@ class PrimitiveEnv(gym.Env):
         task.configure_scene(self.sim_env)
         self._robot = self.sim_env.robots[0]
         self._eef_site = self._robot.eef_site_id["right"]
-        self._gripper = self._robot.gripper["right"]
         self._gripper_qpos = list(self._robot._ref_gripper_joint_pos_indexes["right"])
-        self._fast = FastPath(self.sim_env) if self.sim_path == "fast" else None
-        self._obs = self.sim_env.reset()
+        # The original's gripper command ramps on every substep (a gripper without actuators, Wipe's
+        # WipingGripper, has none).
+        gripper_name = self._robot.get_gripper_name("right")
+        gripper_actuators = len(self._robot._ref_actuators_indexes_dict.get(gripper_name, []))
+        self._gripper_ramp = GripperRamp(gripper_actuators) if gripper_actuators else None
+        self._fast = FastPath(self.sim_env, self._gripper_ramp) if self.sim_path == "fast" else None
+        self._obs = self._reset_sim()
         obs_dim = self._observation().shape[0]
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
         self.action_space = gym.spaces.Tuple(
@@ -124,7 +129,7 @@ class PrimitiveEnv(gym.Env):
         if seed is not None:
             # robosuite's samplers share the env's Generator; reseed it in place.
             self.sim_env.rng.bit_generator.state = np.random.default_rng(seed).bit_generator.state
-        self._obs = self.sim_env.reset()
+        self._obs = self._reset_sim()
         self._steps = 0
         self._decisions = 0
         return self._observation(), {"success": self.task.success(self.sim_env)}
@@ -211,11 +216,18 @@ class PrimitiveEnv(gym.Env):
             params[PUSH_DELTA] = np.clip(np.asarray(step.delta) / DELTA_SCALE, -1.0, 1.0)
         return self.primitive_names.index(name), params
 
+    def _reset_sim(self) -> dict:
+        obs = self.sim_env.reset()
+        if self._gripper_ramp is not None:
+            # robosuite rebuilds its controllers on reset; the command restarts half open, as robosuite's.
+            self._gripper_ramp.reset()
+            self._gripper_ramp.install(self.sim_env)
+            stiffen_fingers(self.sim_env)  # the fingers' servo as stiff as the fork's
+        return obs
+
     def _apply(self, command: Command) -> RobotState:
-        if command.gripper and self._gripper.dof:
-            # robosuite 1.5 moves the Panda gripper's command by 0.2 per control step; robosuite 1.1
-            # (the original's) did so on every physics substep, so open/close took effect at once.
-            self._gripper.current_action = command.gripper * np.array([-1.0, 1.0])
+        if self._gripper_ramp is not None:
+            self._gripper_ramp.command(command.gripper)
         # The state after the previous control step (or the primitive's start) is still current.
         command = Command(command.pos, limited_yaw(command.yaw, self._state.eef_yaw), command.gripper)
         if self._fast is None:

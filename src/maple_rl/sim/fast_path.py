@@ -7,8 +7,9 @@ kp and kd, lambda matrices, nullspace torques toward the controller's reset post
 gravity compensation `qfrc_bias`, clipping to the actuators' ctrlrange) in one compiled loop that
 calls MuJoCo's C API in lite-physics order: mj_step1, Jacobian, mass matrix, control law, ctrl,
 mj_step2. The law solves with Cholesky factors instead of robosuite's inv/pinv and allocates nothing
-per substep (docs/performance.md derives the identities). The gripper command is computed once per
-control step by robosuite's own gripper code (it is constant over the substeps). `sync` brings
+per substep (docs/performance.md derives the identities). The gripper command ramps on every substep
+as `sim.gripper.GripperRamp` moves it on robosuite's own stepping, mapped onto the finger actuators'
+control range as robosuite's gripper controller maps it. `sync` brings
 robosuite's bookkeeping back in line afterwards, so that `env.step`, observations, rewards and
 success checks read the same state as the reference path's.
 """
@@ -26,6 +27,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from maple_rl.sim.controller import Command
+from maple_rl.sim.gripper import GripperRamp
 from maple_rl.sim.robosuite_setup import import_robosuite
 
 NULLSPACE_KP = 10.0  # robosuite's nullspace_torques default joint_kp
@@ -100,6 +102,18 @@ class MjArrays(NamedTuple):
     site_xpos: np.ndarray
     site_xmat: np.ndarray
     ctrl: np.ndarray
+
+
+class GripperLaw(NamedTuple):
+    """The gripper actuators and their ramp: value += step per substep, ctrl = bias + weight * value."""
+
+    actuators: np.ndarray
+    value: np.ndarray  # the ramp's normalised command, updated in place
+    step: np.ndarray
+    bias: np.ndarray
+    weight: np.ndarray
+    ctrl_low: np.ndarray
+    ctrl_high: np.ndarray
 
 
 class Workspace(NamedTuple):
@@ -287,14 +301,14 @@ def _control_step(
     substeps: int,
     law: ArmLaw,
     arm_actuators: np.ndarray,
-    gripper_actuators: np.ndarray,
+    gripper: GripperLaw,
     goal_pos: np.ndarray,
     goal_ori: np.ndarray,
-    gripper_ctrl: np.ndarray,
     mjdata: MjArrays,
     work: Workspace,
 ) -> None:
-    """`substeps` physics substeps of OSC toward (goal_pos, goal_ori), in lite-physics order."""
+    """`substeps` physics substeps of OSC toward (goal_pos, goal_ori) with the gripper command
+    ramping, in lite-physics order."""
     for _ in range(substeps):
         MJ_STEP1(model, data)  # kinematics, mass matrix (mj_crb), qfrc_bias for the current state
         MJ_JAC_SITE(model, data, work.jacp.ctypes.data, work.jacr.ctypes.data, law.site)
@@ -302,22 +316,30 @@ def _control_step(
         for i in range(arm_actuators.shape[0]):
             value = min(max(work.torques[i], law.torque_low[i]), law.torque_high[i])
             mjdata.ctrl[arm_actuators[i]] = value
-        for i in range(gripper_actuators.shape[0]):
-            mjdata.ctrl[gripper_actuators[i]] = gripper_ctrl[i]
+        for i in range(gripper.actuators.shape[0]):
+            gripper.value[i] = min(max(gripper.value[i] + gripper.step[i], -1.0), 1.0)
+            ctrl = gripper.bias[i] + gripper.weight[i] * gripper.value[i]
+            mjdata.ctrl[gripper.actuators[i]] = min(max(ctrl, gripper.ctrl_low[i]), gripper.ctrl_high[i])
         MJ_STEP2(model, data)
 
 
 class FastPath:
     """Runs 10 Hz control steps of a robosuite Panda env outside `env.step`; `sync` re-syncs robosuite."""
 
-    def __init__(self, sim_env: Any, arm: str = "right") -> None:
+    def __init__(self, sim_env: Any, gripper_ramp: GripperRamp | None, arm: str = "right") -> None:
         self.sim_env = sim_env
         self.arm = arm
         robot = sim_env.robots[0]
-        self._gripper_part = robot.get_gripper_name(arm)
         self._arm_actuators = np.asarray(robot._ref_actuators_indexes_dict[arm], dtype=np.int64)
-        gripper_actuators = robot._ref_actuators_indexes_dict.get(self._gripper_part, [])
-        self._gripper_actuators = np.asarray(gripper_actuators, dtype=np.int64)
+        gripper_actuators = robot._ref_actuators_indexes_dict.get(robot.get_gripper_name(arm), [])
+        actuators = np.asarray(gripper_actuators, dtype=np.int64)
+        ctrlrange = np.array(sim_env.sim.model.actuator_ctrlrange[actuators], dtype=np.float64).reshape(-1, 2)
+        low, high = ctrlrange[:, 0].copy(), ctrlrange[:, 1].copy()
+        # A gripper without actuators (Wipe's WipingGripper) has no ramp.
+        ramp = gripper_ramp or GripperRamp(0)
+        self._gripper = GripperLaw(
+            actuators, ramp.value, ramp.step, 0.5 * (high + low), 0.5 * (high - low), low, high
+        )
         self.substeps = int(round(sim_env.control_timestep / sim_env.model_timestep))
         self._controller: Any = None  # the arm controller `_law` was read from
         self._law: ArmLaw | None = None
@@ -374,24 +396,20 @@ class FastPath:
         law = self._live_law()
         action = command.to_osc_action()[: env.action_dim]
         env.timestep += 1
-        if self._controller.new_update:
-            gripper_ctrl = self._gripper_ctrl(action)
-            substeps = self.substeps
-        else:
+        substeps = self.substeps
+        if not self._controller.new_update:
             # Right after a reset, robosuite's controller runs its first substep on the state it cached
             # when it was built (before the gripper was posed): that substep is robosuite's own, as in
-            # env.step; the kernel runs the others with the gripper command robosuite formed.
+            # env.step (its gripper controller advances the ramp); the kernel runs the others.
             sim.step1()
             env._pre_action(action, True)
             sim.step2()
             env._update_observables()
-            gripper_ctrl = np.array(sim.data.ctrl[self._gripper_actuators])
-            substeps = self.substeps - 1
+            substeps -= 1
         goal_pos = np.array(action[:3])
         goal_ori = Rotation.from_rotvec(action[3:6]).as_matrix()
         model = sim.model._model
-        arguments = (law, self._arm_actuators, self._gripper_actuators, goal_pos, goal_ori, gripper_ctrl)
-        arguments += (self._mjdata, self._work)
+        arguments = (law, self._arm_actuators, self._gripper, goal_pos, goal_ori, self._mjdata, self._work)
         if self._defer_post_action and substeps:
             flags = model.opt.disableflags
             model.opt.disableflags = flags | SENSORS_OFF
@@ -409,17 +427,6 @@ class FastPath:
         else:
             env._post_action(action)
         self._last_goal = (goal_pos, goal_ori)
-
-    def _gripper_ctrl(self, action: np.ndarray) -> np.ndarray:
-        """The gripper actuators' controls for `action`, exactly as robosuite's composite controller forms
-        them (constant over a control step's substeps)."""
-        if not len(self._gripper_actuators):
-            return np.zeros(0)
-        robot, ctrlrange = self.sim_env.robots[0], self.sim_env.sim.model.actuator_ctrlrange
-        gripper = robot.part_controllers[self._gripper_part]
-        gripper.set_goal(robot.gripper[self.arm].format_action(action[6:]))
-        actuators = self._gripper_actuators
-        return np.clip(gripper.run_controller(), ctrlrange[actuators, 0], ctrlrange[actuators, 1])
 
     def sync(self) -> OrderedDict:
         """Bring robosuite's controller and observations up to date; return the observations."""

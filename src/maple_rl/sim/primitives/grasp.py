@@ -1,4 +1,8 @@
-"""`grasp` (x, y, z, yaw): reach the pre-grasp pose with the gripper open, then close it."""
+"""`grasp` (x, y, z, yaw): reach the pre-grasp pose with the gripper open, then close it there.
+
+As in the original, the gripper closes from the first step the pose is reached on, for 5 steps
+(its 2 REACHED and 3 GRASPED steps); the command ramps closed over 4 of them (`sim.gripper`).
+"""
 
 from __future__ import annotations
 
@@ -8,8 +12,8 @@ from maple_rl.sim.controller import Command
 from maple_rl.sim.primitives.approach import Approach, Phase
 from maple_rl.sim.primitives.base import POS, YAW, Primitive, RobotState, yaw_from_unit
 
-SETTLE_STEPS = 2  # steps held at the pose, gripper open, before closing (original: 2 REACHED steps)
-CLOSE_STEPS = 3  # steps closing the gripper (original: 3 GRASPED steps)
+# Steps closing at the pose from the first one it is reached on (original: 2 REACHED + 3 GRASPED).
+CLOSE_STEPS = 5
 
 
 class Grasp(Primitive):
@@ -19,26 +23,24 @@ class Grasp(Primitive):
     max_steps = 20
 
     def reset(self, params: np.ndarray, state: RobotState) -> None:
-        """Aim at the mapped pose; count steps once it is reached."""
+        """Aim at the mapped pose; close from the first step it is reached on."""
         self.goal = self.workspace.to_position(self.name, params[POS])
         self.yaw = yaw_from_unit(params[YAW])
         self.approach = Approach(self.workspace, self.goal, yaw=self.yaw)
-        self.approach.update(state)
-        self.steps_at_goal = 0
+        self.reached = self.approach.update(state) is Phase.REACHED
+        self.close_steps = 0
         self.succeeded = False
 
     def command(self, state: RobotState) -> Command:
-        """Open while approaching and settling, closed afterwards."""
-        closing = self.steps_at_goal >= SETTLE_STEPS
-        target = self.goal if self.steps_at_goal else self.approach.target(state)
-        return Command(target, self.yaw, 1.0 if closing else -1.0)
+        """Open while approaching, closing at the pose once it is reached."""
+        if self.reached:
+            return Command(self.goal, self.yaw, 1.0)
+        return Command(self.approach.target(state), self.yaw, -1.0)
 
     def observe(self, state: RobotState) -> None:
-        """Once the pose is reached, stay there (settle, close) and count the steps."""
-        if self.steps_at_goal or self.approach.update(state) is Phase.REACHED:
-            self.steps_at_goal += 1
-        self.succeeded = self.steps_at_goal >= SETTLE_STEPS + CLOSE_STEPS
-
-    def affordance_point(self) -> np.ndarray:
-        """The grasp position."""
-        return self.goal
+        """Count the closing steps; done after CLOSE_STEPS of them."""
+        if self.reached:
+            self.close_steps += 1
+        else:
+            self.reached = self.approach.update(state) is Phase.REACHED
+        self.succeeded = self.close_steps >= CLOSE_STEPS

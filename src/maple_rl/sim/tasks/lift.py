@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 from typing import Any
 
 import numpy as np
@@ -10,6 +11,7 @@ from maple_rl.sim.tasks.base import PlanStep, Task
 
 LIFT_MARGIN = 0.04  # success: cube more than 4 cm above the table top
 REACH_OFFSET = np.array([0.0, 0.0, 0.10])  # reach keypoint: 10 cm above the table centre
+MAPLE_TABLES = "maple_rl.sim.scenes.maple_tables"  # registers MapleLift and MapleStack with robosuite
 
 
 def cube_distance(env: Any, body: str) -> float:
@@ -28,13 +30,16 @@ class Lift(Task):
     """A cube on the table must be lifted above 4 cm."""
 
     name = "lift"
-    robosuite_env = "Lift"
+    robosuite_env = "MapleLift"  # robosuite's Lift with MAPLE's table offset (-0.075, 0, 0.8)
     multipliers = {
         "maple": {"reach": 1.0, "grasp": 0.25, "lift": 2.25},
         "robosuite": {"reach": 1.0, "grasp": 0.25, "lift": 2.25},
         "uniform": {"reach": 1.0, "grasp": 1.0, "lift": 1.0},
     }
     plan = ("grasp", "reach")
+
+    def __init__(self) -> None:
+        importlib.import_module(MAPLE_TABLES)
 
     def keypoints(self, env: Any) -> dict[str, list[np.ndarray] | None]:
         """Grasp at the cube, reach above the table centre; pushing is never afforded."""

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import importlib
 from typing import Any
 
 import numpy as np
 
 from maple_rl.sim.tasks.base import PlanStep, Task
-from maple_rl.sim.tasks.lift import LIFT_MARGIN, body_yaw, cube_distance, fold_yaw, is_grasped
+from maple_rl.sim.tasks.lift import LIFT_MARGIN, MAPLE_TABLES, body_yaw, cube_distance, fold_yaw, is_grasped
 
 DROP_HEIGHT = 0.055  # m: cube A's centre above cube B's centre when the gripper lets go (rest: 0.045)
 DROP_TOLERANCE = 0.02  # m: cube A this close to its drop point is released
@@ -18,7 +19,7 @@ class Stack(Task):
     """Cube A (half-size 2 cm) must rest on cube B (2.5 cm), released by the gripper."""
 
     name = "stack"
-    robosuite_env = "Stack"
+    robosuite_env = "MapleStack"  # robosuite's Stack with MAPLE's table offset (-0.075, 0, 0.8)
     # reach/grasp form the reaching stage, lift/align the lifting stage, contact/release the stacking
     # stage; MAPLE pays 2.5 for A touching B and 2.0 more once A is released (robosuite: 2.0, released).
     multipliers = {
@@ -34,6 +35,9 @@ class Stack(Task):
         "uniform": {"reach": 1.0, "grasp": 1.0, "lift": 1.0, "align": 1.0, "contact": 1.0, "release": 1.0},
     }
     plan = ("grasp", "reach", "release")
+
+    def __init__(self) -> None:
+        importlib.import_module(MAPLE_TABLES)
 
     def keypoints(self, env: Any) -> dict[str, list[np.ndarray] | None]:
         """Grasp at cube A, reach at cube B; pushing is never afforded."""
