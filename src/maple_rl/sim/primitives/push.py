@@ -28,7 +28,9 @@ class Push(Primitive):
     def reset(self, params: np.ndarray, state: RobotState) -> None:
         """Aim at the start pose; the end point is start + scaled displacement."""
         self.start = self.workspace.to_position(self.name, params[POS])
-        self.end = self.workspace.clip_goal(self.start + DELTA_SCALE * np.clip(params[PUSH_DELTA], -1, 1))
+        # As in the original, the end point is not clipped: the controller's limits clip the goal
+        # commanded, so a push aimed outside them never reaches its end and runs all its steps.
+        self.end = self.start + DELTA_SCALE * np.clip(params[PUSH_DELTA], -1, 1)
         self.yaw = yaw_from_unit(params[YAW])
         self.approach = Approach(self.workspace, self.start, yaw=self.yaw)
         self.pushing = self.approach.update(state) is Phase.REACHED
@@ -36,7 +38,7 @@ class Push(Primitive):
 
     def command(self, state: RobotState) -> Command:
         """Approach target until the start is reached, the end point afterwards."""
-        target = self.end if self.pushing else self.approach.target(state)
+        target = self.workspace.clip_goal(self.end) if self.pushing else self.approach.target(state)
         return Command(target, self.yaw, 1.0)
 
     def observe(self, state: RobotState) -> None:
