@@ -69,6 +69,7 @@ class PrimitiveEnv(gym.Env):
         self.multipliers = task.stage_multipliers(
             _choice("reward multiplier set", reward_multipliers, REWARD_MULTIPLIER_SETS)
         )
+        self.reward_maximum = task.reward_maximum(reward_multipliers)  # in units of reward_scale
         self.clutter = _choice("clutter level", clutter, CLUTTER_LEVELS)
         self.sim_path = _choice("sim path", sim_path, SIM_PATHS)
         self.camera = camera
@@ -153,7 +154,7 @@ class PrimitiveEnv(gym.Env):
         self._decisions += 1
 
         stages = self.task.stage_rewards(self.sim_env)
-        task_reward = self.reward_scale * self.task.reward(stages, self.multipliers)
+        task_reward = self.reward_scale * self.reward_maximum * self.task.reward(stages, self.multipliers)
         reward = task_reward - self.affordance_penalty * (1.0 - score)
         used = self._steps if self.horizon_unit == "steps" else self._decisions
         info = {

@@ -58,6 +58,9 @@ class Task(ABC):
     thresholds: ClassVar[dict[str, tuple[float, float, float]]] = DEFAULT_THRESHOLDS
     # set name -> stage name -> multiplier; the reward is normalised by the largest reward possible.
     multipliers: ClassVar[dict[str, dict[str, float]]]
+    # set name -> the best task reward in units of reward_scale where it is not 1: the original code
+    # pays MAPLE's Stack up to 1.5 and Clean Up up to 2 times reward_scale.
+    reward_maxima: ClassVar[dict[str, float]] = {}
     plan: ClassVar[tuple[str, ...]]  # primitive names of the scripted plan (the reference sequence)
     controls_yaw: ClassVar[bool] = True  # False: position-only control, yaw parameters are ignored
 
@@ -75,6 +78,10 @@ class Task(ABC):
             valid = ", ".join(self.multipliers)
             raise ValueError(f"task {self.name!r} has no reward multiplier set {which!r}; valid: {valid}")
         return self.multipliers[which]
+
+    def reward_maximum(self, which: str) -> float:
+        """The best task reward of multiplier set `which`, in units of reward_scale."""
+        return self.reward_maxima.get(which, 1.0)
 
     def object_state(self, env: Any, obs: dict[str, np.ndarray]) -> np.ndarray:
         """The task-specific part of the observation (robosuite's `object-state` by default)."""

@@ -33,6 +33,9 @@ class Stack(Task):
         },
         "uniform": {"reach": 1.0, "grasp": 1.0, "lift": 1.0, "align": 1.0, "contact": 1.0, "release": 1.0},
     }
+    # MAPLE's fork scales its best (4.5) by reward_scale / 3, robosuite 1.1's best before the fork raised
+    # the release bonus from 0.5 to 2.0: a stacked cube pays 7.5 at reward scale 5.
+    reward_maxima = {"maple": 1.5}
     plan = ("grasp", "reach", "release")
 
     def keypoints(self, env: Any) -> dict[str, list[np.ndarray] | None]:
