@@ -196,14 +196,17 @@ def test_update_noise_samples_the_target_primitive_from_the_task_policy():
 
 
 def test_entropy_schedule_switches_after_the_configured_epoch():
+    # The original trainer sets the targets at the end of an epoch: epoch 0 trains with the later
+    # ones, epochs 1-201 with the initial ones (end_epoch(e) for e <= 200), then the later ones again.
     agent = make_agent("fp32")
-    for epoch in (0, 200):
+    for epoch in (1, 201):
         agent.set_epoch(epoch)
         assert agent.target_entropy_s == pytest.approx(0.97 * math.log(K))
         assert agent.target_entropy_p == 0.0
-    agent.set_epoch(201)
-    assert agent.target_entropy_s == pytest.approx(0.5 * math.log(K))
-    assert agent.target_entropy_p == -P
+    for epoch in (0, 202):
+        agent.set_epoch(epoch)
+        assert agent.target_entropy_s == pytest.approx(0.5 * math.log(K))
+        assert agent.target_entropy_p == -P
     thesis = make_agent("fp32", entropy_switch_epoch=-1)
     assert (thesis.target_entropy_s, thesis.target_entropy_p) == (pytest.approx(0.5 * math.log(K)), -P)
 
@@ -345,7 +348,7 @@ def test_constant_rows_ride_along_without_changing_outputs_or_gradients():
 
 def test_frozen_critic_minimum_and_its_x_gradient_match_autograd(monkeypatch):
     monkeypatch.setattr(networks, "CHUNK_ROWS", 3)  # 7 rows: chunks of 3, 3 and 1
-    torch.manual_seed(1)
+    torch.manual_seed(0)
     critic = StackedMLP(2, 5, 1, 8, 2, 0.5, torch.float64).double()
     for param in critic.parameters():
         param.data.normal_()

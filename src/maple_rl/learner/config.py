@@ -18,9 +18,10 @@ class SACConfig:
     gamma: float = 0.99  # per primitive step
     tau: float = 1e-3  # Polyak factor, every update
     batch_size: int = 1024
-    # Entropy targets: task policy scale * ln K, parameter policy scale * P. Epochs <= the switch epoch
-    # use the "initial" scales, later ones the "final" scales; -1 uses the final scales from the start
-    # (the thesis preset skips the high-entropy phase).
+    # Entropy targets: task policy scale * ln K, parameter policy scale * P. As in the original code,
+    # whose trainer switches at the end of an epoch, epochs 1 to switch + 1 use the "initial" scales,
+    # epoch 0 and later ones the "final" scales; -1 uses the final scales throughout (the thesis
+    # preset skips the high-entropy phase).
     entropy_switch_epoch: int = 200
     task_entropy_initial: float = 0.97
     task_entropy_final: float = 0.5
@@ -48,7 +49,7 @@ def entropy_targets(
     config: SACConfig, num_primitives: int, param_dim: int, epoch: int
 ) -> tuple[float, float]:
     """(task-policy target, parameter-policy target) for this epoch; K = 1 gives a task target of 0."""
-    initial = epoch <= config.entropy_switch_epoch
+    initial = 0 < epoch <= config.entropy_switch_epoch + 1
     task_scale = config.task_entropy_initial if initial else config.task_entropy_final
     param_scale = config.param_entropy_initial if initial else config.param_entropy_final
     return task_scale * math.log(num_primitives), param_scale * param_dim

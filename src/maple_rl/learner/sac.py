@@ -128,7 +128,7 @@ class HybridSAC:
 
     # ---------------------------------------------------------------- schedule
     def set_epoch(self, epoch: int) -> None:
-        """Set the entropy targets for this epoch (high-entropy phase up to config.entropy_switch_epoch)."""
+        """Set the entropy targets for this epoch (high-entropy phase: epochs 1 to the switch epoch + 1)."""
         self.epoch = epoch
         self.target_entropy_s, self.target_entropy_p = entropy_targets(
             self.config, self.num_primitives, self.param_dim, epoch
