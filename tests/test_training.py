@@ -200,7 +200,7 @@ class ListReplay:
 
 def test_prior_knowledge_augments_observations_and_shapes_rewards():
     env = maple_rl.make("toy_point", horizon=3)
-    prior_cfg = PriorConfig(sequence="press, move", alpha_o=4.0)
+    prior_cfg = PriorConfig(sequence="press, move", alpha_o=4.0, shaping_on="policy")
     prior = build_prior(prior_cfg, env.primitive_names)
     replay = ListReplay()
     collector = Collector(env, FixedAgent(), np.random.default_rng(0), prior, prior_cfg)

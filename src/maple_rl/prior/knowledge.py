@@ -33,13 +33,24 @@ class PriorKnowledge:
             return np.zeros(self.num_primitives, dtype=np.float32)
         return self.matrix[:, t].copy()
 
-    def shaping(self, probs: np.ndarray, t: int) -> float:
-        """lambda_o = alpha_o * cos(probs, o_p(t)), probs = the task policy softmax; 0 where o_p(t) = 0."""
-        probs = np.asarray(probs, dtype=np.float64)
-        if probs.shape != (self.num_primitives,):
-            raise ValueError(f"probs must have shape ({self.num_primitives},), got {probs.shape}")
+    def shaping(self, x: np.ndarray, t: int) -> float:
+        """lambda_o = alpha_o * cos(x, o_p(t)) for a primitive vector x (K,); 0 where o_p(t) = 0.
+
+        x is the executed primitive's one-hot vector (`one_hot`) or the task policy's softmax.
+        """
+        x = np.asarray(x, dtype=np.float64)
+        if x.shape != (self.num_primitives,):
+            raise ValueError(f"the primitive vector must have shape ({self.num_primitives},), got {x.shape}")
         suggestion = self.vector(t).astype(np.float64)
-        norms = np.linalg.norm(probs) * np.linalg.norm(suggestion)
+        norms = np.linalg.norm(x) * np.linalg.norm(suggestion)
         if norms == 0.0:
             return 0.0
-        return self.alpha_o * float(probs @ suggestion) / float(norms)
+        return self.alpha_o * float(x @ suggestion) / float(norms)
+
+    def one_hot(self, k: int) -> np.ndarray:
+        """The one-hot vector (K,) of primitive index k."""
+        if not 0 <= k < self.num_primitives:
+            raise ValueError(f"primitive index must be in [0, {self.num_primitives}), got {k}")
+        vector = np.zeros(self.num_primitives)
+        vector[k] = 1.0
+        return vector

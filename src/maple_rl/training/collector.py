@@ -1,9 +1,11 @@
 """Runs episodes with the agent: exploration into the replay buffer, deterministic evaluation, stats.
 
 Budgets count low-level steps (`info["low_level_steps"]`, the original code's counting) or primitives
-(the thesis's). A collection runs whole new episodes and stops as soon as its budget is used, so the
-last episode may be shorter than the horizon (as rlkit's path collector does). Transitions whose
-primitive the horizon cut short (`info["cut"]`) are dropped from the replay, as in the original code.
+(the thesis's). As MAPLE's path collector (`discard_incomplete_paths=True`), a collection starts a new
+episode only while the budget left holds a whole one (the horizon, where the budget counts in the
+horizon's unit or in primitives), so every episode runs to its horizon. A primitive the horizon cut
+short (`info["cut"]`) is not part of the episode, as in the original code: its transition is dropped
+from the replay and its steps, reward and success are left out of the episode's statistics.
 
 Episode `return` is the sum of the environment's rewards (task reward times reward scale, minus the
 affordance penalty); the prior-knowledge shaping bonus is kept apart (`shaping_mean`) so returns
@@ -99,6 +101,7 @@ class Collector:
         prior_cfg = prior_cfg or PriorConfig()
         self.prior_as_input = prior is not None and prior_cfg.as_input
         self.prior_shaping = prior is not None and prior_cfg.shaping
+        self.shaping_on_action = prior_cfg.shaping_on == "action"
 
     def collect(
         self,
@@ -114,11 +117,22 @@ class Collector:
         """
         episodes: list[EpisodeStats] = []
         used = 0
-        while used < budget:
+        whole_episode = self.episode_limit(unit)
+        while used < budget and budget - used >= whole_episode:
             stats = self.run_episode(deterministic, replay, budget - used, unit, on_step)
             used += stats.low_level_steps if unit == "steps" else len(stats.primitives)
             episodes.append(stats)
         return episodes
+
+    def episode_limit(self, unit: str) -> int:
+        """The most budget (in `unit`) an episode can use: the horizon, or 1 where it is unknown.
+
+        A primitive takes at least one low-level step, so a horizon in steps also bounds the
+        primitives; a horizon in primitives does not bound the steps.
+        """
+        if unit == self.env.horizon_unit or unit == "primitives":
+            return int(self.env.horizon)
+        return 1
 
     def collect_episodes(self, count: int, deterministic: bool) -> list[EpisodeStats]:
         """Exactly `count` whole episodes, nothing stored (evaluation of a saved run)."""
@@ -140,18 +154,22 @@ class Collector:
         while True:
             k, x, probs = self.agent.act(agent_obs, deterministic=deterministic)
             next_obs, reward, terminated, truncated, info = self.env.step((k, x))
-            shaping = self.prior.shaping(probs, t) if self.prior_shaping else 0.0
+            shaping = self._shaping(k, probs, t) if self.prior_shaping else 0.0
             t += 1
             next_agent_obs = self._agent_obs(next_obs, t)
-            if replay is not None and not info["cut"]:
-                replay.add(agent_obs, k, x, float(reward) + shaping, next_agent_obs, float(terminated))
-            self._record(stats, info, float(reward), shaping)
+            if not info["cut"]:
+                if replay is not None:
+                    replay.add(agent_obs, k, x, float(reward) + shaping, next_agent_obs, float(terminated))
+                self._record(stats, info, float(reward), shaping)
             used = stats.low_level_steps if unit == "steps" else len(stats.primitives)
             if on_step is not None:
                 on_step(int(info["low_level_steps"]) if unit == "steps" else 1)
             if terminated or truncated or used >= budget:
                 return stats
             agent_obs = next_agent_obs
+
+    def _shaping(self, k: int, probs: np.ndarray, t: int) -> float:
+        return self.prior.shaping(self.prior.one_hot(k) if self.shaping_on_action else probs, t)
 
     def _agent_obs(self, obs: np.ndarray, t: int) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float32)

@@ -11,6 +11,7 @@ from typing import Any
 from maple_rl.learner import SACConfig
 
 BUDGET_UNITS = ("steps", "primitives")
+SHAPING_ON = ("action", "policy")
 DEVICES = ("auto", "cpu", "cuda")
 
 
@@ -46,10 +47,17 @@ class PriorConfig:
     file: str | None = None  # a YAML/JSON description file
     gestures: str | None = None  # a gesture recording to classify into a sequence
     alpha_o: float = 4.0  # observation scale of the shaping reward (eq. 5.1)
-    shaping: bool = True  # add alpha_o * cos(probs, o_p(t)) to the reward
+    shaping: bool = True  # add alpha_o * cos(x, o_p(t)) to the reward
+    # x: "action", the executed primitive's one-hot (the thesis's SkillController saw only the action),
+    # or "policy", the task policy's softmax before the primitive was drawn (independent of the action)
+    shaping_on: str = "action"
     as_input: bool = True  # append o_p(t) to the observation
 
     def __post_init__(self) -> None:
+        if self.shaping_on not in SHAPING_ON:
+            raise ValueError(
+                f"prior.shaping_on must be one of {', '.join(SHAPING_ON)}, got {self.shaping_on!r}"
+            )
         given = [name for name in ("sequence", "file", "gestures") if getattr(self, name) is not None]
         if len(given) > 1:
             raise ValueError(f"give one prior source, not {' and '.join('prior.' + n for n in given)}")
@@ -69,7 +77,9 @@ class TrainConfig:
     prior: PriorConfig = field(default_factory=PriorConfig)
     preset: str = "maple"  # the preset this config started from (names the run directory)
     seed: int = 0
-    epochs: int = 1000
+    # The original code runs range(num_epochs + 1): 1001 is its loop for num_epochs 1000, whose last
+    # epoch (1000) is evaluated.
+    epochs: int = 1001
     budget_unit: str = "steps"  # what warm-up/exploration/eval budgets count: low-level steps or primitives
     warmup_steps: int = 30_000  # collected with the initial (untrained) policy before epoch 0
     expl_steps_per_epoch: int = 3_000
@@ -107,12 +117,13 @@ def _maple() -> TrainConfig:
 
 def _thesis() -> TrainConfig:
     # Thesis Tables 6.2/6.3 read literally: primitives count, gamma 0.95, affordance scale 3 (eq. 4.1).
+    # The entropy schedule is MAPLE's, which the thesis says it retained (parameter target 0 at first).
     return TrainConfig(
         preset="thesis",
         env=EnvConfig(
             horizon=150, horizon_unit="primitives", affordance_penalty=3.0, affordance_formula="thesis"
         ),
-        sac=SACConfig(gamma=0.95, param_entropy_initial=-1.0),
+        sac=SACConfig(gamma=0.95),
         budget_unit="primitives",
         warmup_steps=30_000,
         expl_steps_per_epoch=3_000,

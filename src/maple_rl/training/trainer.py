@@ -113,6 +113,7 @@ class Trainer:
         self.replay = ReplayBuffer(cfg.replay_size, obs_dim, self.env.param_dim, seed=cfg.seed)
         self.journal = _ReplayJournal(self.replay)
         self.collector = Collector(self.env, self.agent, self.rng, self.prior, cfg.prior)
+        self._check_budgets()
         self.pipeline = PipelinedExploration(cfg, self.prior, obs_dim) if cfg.async_collection else None
         self.threads_while_collecting = self._threads_while_collecting()
         self.counters = {"env_steps": 0, "primitives": 0, "updates": 0, "wall_time_s": 0.0}
@@ -216,6 +217,17 @@ class Trainer:
             list((expl_episodes or eval_episodes)[0].stage_success) if expl_episodes or eval_episodes else []
         )
         return row, stage_names
+
+    def _check_budgets(self) -> None:
+        """A budget that cannot hold one whole episode would collect nothing (no episode is cut short)."""
+        episode = self.collector.episode_limit(self.cfg.budget_unit)
+        for name in ("warmup_steps", "expl_steps_per_epoch", "eval_steps"):
+            budget = getattr(self.cfg, name)
+            if 0 < budget < episode:
+                raise ValueError(
+                    f"{name} {budget} is shorter than one episode (env.horizon {self.cfg.env.horizon} "
+                    f"{self.cfg.env.horizon_unit}): no episode would run; give 0 or at least {episode}"
+                )
 
     def _threads_while_collecting(self) -> int:
         """The learner's threads while the collector process explores (pipelined mode on the CPU).
