@@ -109,9 +109,11 @@ def test_run_directory_has_the_documented_format(tmp_path):
     assert {"eval/stage/reach", "expl/usage/move", "expl/usage/press", "train/q1_loss", "replay/size"} <= set(
         header
     )
-    # Budgets: 80 warm-up + 80 per epoch low-level steps, a primitive may overshoot by its own length.
+    # Budgets: 80 warm-up + 80 per epoch low-level steps in whole episodes of at most 40 (a cut
+    # primitive's steps left out); a collection stops once less than an episode is left: 41-80 steps.
     steps = [int(r["env_steps"]) for r in rows]
-    assert all(80 * (i + 2) <= s < 80 * (i + 2) + 20 for i, s in enumerate(steps))
+    assert 2 * 40 < steps[0] <= 2 * 80
+    assert all(40 < later - earlier <= 80 for earlier, later in zip(steps[:-1], steps[1:], strict=True))
     used = sum(int(rows[-1][f"expl/usage/{name}"]) for name in ("move", "press"))
     assert int(rows[-1]["primitives"]) - int(rows[-2]["primitives"]) == used
     assert rows[0]["prior/shaping_mean"] == ""  # no prior configured
