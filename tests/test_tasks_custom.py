@@ -10,7 +10,7 @@ from maple_rl.sim.scripted import run_plan_episode
 from maple_rl.sim.tasks.custom_scene import scene_object
 
 # task -> object-state size (documented in each task module)
-OBJECT_STATE = {"cleanup": 20, "peg_insertion": 16, "stack3": 30, "cube_sort": 30}
+OBJECT_STATE = {"cleanup": 14, "peg_insertion": 16, "stack3": 30, "cube_sort": 30}
 ROBOT_STATE = 11
 UPRIGHT = np.array([1.0, 0.0, 0.0, 0.0])  # wxyz
 

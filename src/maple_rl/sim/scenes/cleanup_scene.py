@@ -1,8 +1,9 @@
 """MAPLE's Clean Up scene: a spam box and a jello box on a table with a bin and a grey target area.
 
-Dimensions from the original (spec section 3): bin centred at table-relative (-0.175, -0.175),
-inner 0.19 x 0.29 m, wall tops 7.5 cm above the table; the grey area is centred at
-table-relative (-0.15, 0.15). Colours replace the original's box textures.
+Dimensions from the original (the MAPLE robosuite fork's `arenas/table_arena_box.xml`): bin centred
+at table-relative (-0.175, -0.175), a floor 0.2 x 0.3 m raised 1.5 cm above the table, 2 cm walls
+with tops 7.5 cm above the table (inner 0.18 x 0.28 m); the grey area is centred at table-relative
+(-0.15, 0.15). Colours replace the original's box textures.
 """
 
 from __future__ import annotations
@@ -16,9 +17,10 @@ import_robosuite()
 from robosuite.models.objects import BoxObject  # noqa: E402
 
 BIN_OFFSET = (-0.175, -0.175)  # table-relative bin centre
-BIN_INNER_HALF = (0.095, 0.145)  # m, half of 0.19 x 0.29
+BIN_INNER_HALF = (0.09, 0.14)  # m, half of 0.18 x 0.28
 BIN_WALL_HEIGHT = 0.075  # wall tops above the table top
-BIN_WALL_HALF_THICKNESS = 0.005
+BIN_WALL_HALF_THICKNESS = 0.01
+BIN_FLOOR_HEIGHT = 0.015  # the floor's top above the table top; it spans the walls' outline
 PUSH_TARGET_OFFSET = (-0.15, 0.15)  # table-relative centre of the grey area
 PUSH_AREA_HALF = 0.10  # the grey square's half side (success radius of the push)
 SPAM_HALF_SIZE = (0.03, 0.0165, 0.02475)
@@ -36,17 +38,19 @@ class MapleCleanup(TabletopScene):
         return [(self.spam, START_RANGE), (self.jello, START_RANGE)]
 
     def add_scenery(self, arena) -> None:
-        """Four bin walls and the grey push area."""
+        """The bin's raised floor and four walls, and the grey push area."""
         centre = self.bin_pos
         wall_z = self.table_offset[2] + BIN_WALL_HEIGHT / 2
         hx, hy = BIN_INNER_HALF
         t = BIN_WALL_HALF_THICKNESS
         brown = (0.45, 0.3, 0.15, 1.0)
-        walls = {
-            "bin_wall_xneg": ((-hx - t, 0.0), (t, hy + 2 * t)),
-            "bin_wall_xpos": ((hx + t, 0.0), (t, hy + 2 * t)),
-            "bin_wall_yneg": ((0.0, -hy - t), (hx, t)),
-            "bin_wall_ypos": ((0.0, hy + t), (hx, t)),
+        floor = centre + np.array([0.0, 0.0, BIN_FLOOR_HEIGHT / 2])
+        arena.worldbody.append(static_box("bin_floor", floor, (hx + t, hy + t, BIN_FLOOR_HEIGHT / 2), brown))
+        walls = {  # the fork's layout: the y walls run over the x walls' ends
+            "bin_wall_xneg": ((-hx - t, 0.0), (t, hy + t)),
+            "bin_wall_xpos": ((hx + t, 0.0), (t, hy + t)),
+            "bin_wall_yneg": ((0.0, -hy - t), (hx + 2 * t, t)),
+            "bin_wall_ypos": ((0.0, hy + t), (hx + 2 * t, t)),
         }
         for name, ((dx, dy), (sx, sy)) in walls.items():
             pos = np.array([centre[0] + dx, centre[1] + dy, wall_z])

@@ -1,10 +1,10 @@
 """Clean Up (MAPLE, spec section 3): the spam box into the bin, the jello box onto the grey area.
 
-Observation (object state, 20): spam and jello, each position, quaternion (xyzw) and position
-relative to the gripper. Stage rewards (each in [0, 1]):
-reach = 1 - tanh(10 d(gripper, spam)); grasp = spam held; lift = held and 1 - tanh(15 (z* - z))
-with z* 15 cm above the table; hover = spam above table + 4 cm and 1 - tanh(10 d_xy(spam, bin));
-in_bin = spam in the bin; push = 1 - tanh(5 d_xy(jello, grey centre)).
+Observation (object state, 14, the original's layout): the spam's and the jello's positions, then
+their quaternions (xyzw). Stage rewards (each in [0, 1]), as the MAPLE robosuite fork's
+`cleanup.py`: reach = 1 - tanh(10 d(gripper, spam)); grasp = spam held; lift = held and
+1 - tanh(15 (z* - z)) with z* 12.5 cm above the table top; hover = held and 1 - tanh(10 d_xy(spam,
+bin)); in_bin = spam in the bin; push = 1 - tanh(5 d_xy(jello, grey centre)).
 """
 
 from __future__ import annotations
@@ -27,9 +27,10 @@ from maple_rl.sim.tasks.lift import fold_yaw
 IN_BIN_HALF = (0.10, 0.15)  # |dx|, |dy| from the bin centre (spec)
 IN_BIN_MAX_HEIGHT = 0.05  # spam centre below table + 5 cm
 PUSH_SUCCESS_RADIUS = 0.10
-LIFT_HEIGHT = 0.15  # lift target above the table (the reach keypoint's height)
-LIFTED_MARGIN = 0.04
-BIN_REACH_OFFSET = np.array([0.0, 0.0, 0.15])  # reach keypoint above the bin (spec)
+# The fork measures heights from the table body's centre, 2.5 cm below the top: its lift target and
+# its reach keypoint, 0.15 above that centre, lie 12.5 cm above the table top.
+LIFT_HEIGHT = 0.125  # lift target above the table top
+BIN_REACH_OFFSET = np.array([0.0, 0.0, 0.125])  # reach keypoint above the bin's centre on the table top
 RELEASE_SHIFT = np.array([0.04, 0.04, 0.0])  # release point off the bin keypoint (afforded), off the base
 PUSH_HEIGHT = 0.018  # grip site above the table while pushing: the fingertips reach 1.1 cm lower
 PUSH_BACKOFF = 0.09  # push start behind the jello centre: the closed fingers clear its corners (6.6 cm)
@@ -52,10 +53,13 @@ class Cleanup(CustomSceneTask):
         "maple": {"reach": 0.1, "grasp": 0.35, "lift": 0.5, "hover": 0.7, "in_bin": 1.0, "push": 1.0},
         "uniform": {"reach": 1.0, "grasp": 1.0, "lift": 1.0, "hover": 1.0, "in_bin": 1.0, "push": 1.0},
     }
+    # The fork adds the pick-and-place and the push rewards (each at most 1) and scales the sum by
+    # reward_scale: a solved Clean Up pays 10 at reward scale 5.
+    reward_maxima = {"maple": 2.0}
     plan = ("grasp", "reach", "release", "push")
 
     def keypoints(self, env: Any) -> dict[str, list[np.ndarray] | None]:
-        """Grasp at the spam, reach 15 cm above the bin, push at the jello."""
+        """Grasp at the spam, reach 12.5 cm above the bin, push at the jello."""
         return {
             "grasp": [object_pos(env, "spam")],
             "reach": [env.bin_pos + BIN_REACH_OFFSET],
@@ -65,31 +69,39 @@ class Cleanup(CustomSceneTask):
     def stage_rewards(self, env: Any) -> dict[str, float]:
         """The pick-and-place stages of the spam, then the push of the jello."""
         spam = object_pos(env, "spam")
-        table_z = env.table_offset[2]
-        held = holds(env, "spam")
-        lifted = spam[2] > table_z + LIFTED_MARGIN
+        held = float(holds(env, "spam"))
         return {
             "reach": closeness(float(np.linalg.norm(gripper_pos(env) - spam)), 10.0),
-            "grasp": float(held),
-            "lift": float(held) * closeness(max(table_z + LIFT_HEIGHT - spam[2], 0.0), 15.0),
-            "hover": float(lifted) * closeness(float(np.linalg.norm(spam[:2] - env.bin_pos[:2])), 10.0),
+            "grasp": held,
+            "lift": held * closeness(max(env.table_offset[2] + LIFT_HEIGHT - spam[2], 0.0), 15.0),
+            "hover": held * closeness(float(np.linalg.norm(spam[:2] - env.bin_pos[:2])), 10.0),
             "in_bin": float(self.spam_in_bin(env)),
             "push": closeness(self.push_distance(env), 5.0),
         }
 
     def reward(self, stages: dict[str, float], multipliers: dict[str, float]) -> float:
-        """(in_bin, else the best partial pick-and-place stage) + push, over its maximum."""
+        """(in_bin, else the best partial pick-and-place stage) + push, over its maximum.
+
+        While the spam is held, lift rises from the grasp level to the lift level and hover adds up
+        to (hover - lift) on top of it, so hover is never below lift (the fork's max over the stages).
+        """
         m = multipliers
         if stages["in_bin"]:
             place = m["in_bin"]
         else:
+            lifting = m["grasp"] + (m["lift"] - m["grasp"]) * stages["lift"]
             place = max(
                 m["reach"] * stages["reach"],
-                m["grasp"] * stages["grasp"],
-                stages["grasp"] * (m["grasp"] + (m["lift"] - m["grasp"]) * stages["lift"]),
-                float(stages["hover"] > 0) * (m["lift"] + (m["hover"] - m["lift"]) * stages["hover"]),
+                stages["grasp"] * (lifting + (m["hover"] - m["lift"]) * stages["hover"]),
             )
         return (place + m["push"] * stages["push"]) / (m["in_bin"] + m["push"])
+
+    def object_state(self, env: Any, obs: dict[str, np.ndarray]) -> np.ndarray:
+        """Spam and jello positions, then their quaternions (xyzw): the fork's 14 numbers."""
+        bodies = [env.object_body_ids[name] for name in self.observed]
+        positions = [env.sim.data.body_xpos[body] for body in bodies]
+        quats = [np.roll(env.sim.data.body_xquat[body], -1) for body in bodies]
+        return np.concatenate(positions + quats)
 
     def success(self, env: Any) -> bool:
         """Spam in the bin and the jello within 10 cm of the grey area's centre."""
