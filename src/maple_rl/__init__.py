@@ -3,13 +3,14 @@
 The public API, one import away:
 
     import maple_rl
-    env = maple_rl.make("lift")
+    env = maple_rl.make("lift")  # or gymnasium.make("maple_rl/Lift-v0")
     run_dir = maple_rl.train(maple_rl.load_preset("smoke"))
 """
 
 from typing import Any
 
-from maple_rl.sim.registry import make, register_task, task_names
+from maple_rl.sim.registry import make, register_gym_ids, register_task, task_names
+from maple_rl.sim.wrappers import FlatActionWrapper
 
 __version__ = "0.1.0"
 
@@ -23,7 +24,9 @@ _TRAINING_API = (
     "train",
 )
 
-__all__ = ["make", "register_task", "task_names", "__version__", *_TRAINING_API]
+__all__ = ["FlatActionWrapper", "make", "register_task", "task_names", "__version__", *_TRAINING_API]
+
+register_gym_ids()
 
 
 def __getattr__(name: str) -> Any:

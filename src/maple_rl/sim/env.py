@@ -56,6 +56,7 @@ class PrimitiveEnv(gym.Env):
         render: bool = False,
         camera: str = "frontview",
         image_size: int = 256,
+        render_mode: str | None = None,
     ) -> None:
         self.task = task
         self.primitive_names = list(primitives or task.primitives)
@@ -71,9 +72,14 @@ class PrimitiveEnv(gym.Env):
         )
         self.clutter = _choice("clutter level", clutter, CLUTTER_LEVELS)
         self.sim_path = _choice("sim path", sim_path, SIM_PATHS)
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"unknown render_mode {render_mode!r}; valid: None, 'rgb_array'")
+        if int(image_size) < 1:
+            raise ValueError(f"image_size must be a positive number of pixels, got {image_size}")
         self.camera = camera
-        self.image_size = image_size
-        self.render_mode = "rgb_array" if render else None
+        self.image_size = int(image_size)
+        # `render=True` is the older spelling of render_mode="rgb_array".
+        self.render_mode = "rgb_array" if render else render_mode
         self.param_dim = PARAM_DIM
 
         suite = import_robosuite()
@@ -83,7 +89,7 @@ class PrimitiveEnv(gym.Env):
             robots="Panda",
             controller_configs=yaw_osc_config(),
             has_renderer=False,
-            has_offscreen_renderer=render,
+            has_offscreen_renderer=self.render_mode is not None,
             use_camera_obs=False,
             control_freq=CONTROL_FREQ,
             horizon=10**9,
@@ -99,6 +105,10 @@ class PrimitiveEnv(gym.Env):
             **task.robosuite_kwargs,
         )
         task.configure_scene(self.sim_env)
+        if self.render_mode is not None and camera not in self.sim_env.sim.model.camera_names:
+            raise ValueError(
+                f"unknown camera {camera!r}; valid: {', '.join(self.sim_env.sim.model.camera_names)}"
+            )
         self._robot = self.sim_env.robots[0]
         self._eef_site = self._robot.eef_site_id["right"]
         self._gripper = self._robot.gripper["right"]
@@ -113,9 +123,10 @@ class PrimitiveEnv(gym.Env):
         self._steps = 0
         self._decisions = 0
         # Called after every control step (e.g. to record video frames); `current_primitive` says
-        # which primitive is executing.
+        # which primitive is executing, `last_command` what that step commanded (yaw rate-limited).
         self.control_step_hooks: list[Callable[[], None]] = []
         self.current_primitive: str | None = None
+        self.last_command: Command | None = None
 
     # -- gymnasium API -------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
@@ -171,7 +182,7 @@ class PrimitiveEnv(gym.Env):
         return self._observation(), float(reward), False, used >= self.horizon, info
 
     def render(self) -> np.ndarray | None:
-        """An RGB frame from the offscreen camera (needs `render=True`)."""
+        """An RGB frame (image_size square, uint8) from `camera`; None unless render_mode="rgb_array"."""
         if self.render_mode is None:
             return None
         return self.sim_env.sim.render(
@@ -223,6 +234,7 @@ class PrimitiveEnv(gym.Env):
             self._obs, _, _, _ = self.sim_env.step(command.to_osc_action()[: self.sim_env.action_dim])
         else:
             self._fast.step(command)
+        self.last_command = command
         for hook in self.control_step_hooks:
             hook()
         self._state = self.robot_state()
