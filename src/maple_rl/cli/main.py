@@ -17,6 +17,7 @@ SUBCOMMANDS = [
     "maple_rl.cli.report",
     "maple_rl.cli.gestures",
     "maple_rl.cli.render",
+    "maple_rl.cli.demos",
 ]
 
 

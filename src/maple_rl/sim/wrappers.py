@@ -8,11 +8,23 @@ import gymnasium as gym
 import numpy as np
 
 
+def flatten_action(index: int, params: np.ndarray, num_primitives: int) -> np.ndarray:
+    """The flat action `[one-hot (K) | parameters (P)]` of `(index, params)`: `FlatActionWrapper.action`'s
+    inverse (no one-hot part for K = 1)."""
+    if not 0 <= index < num_primitives:
+        raise ValueError(f"primitive index {index} out of range for {num_primitives} primitives")
+    one_hot = np.zeros(num_primitives if num_primitives > 1 else 0, np.float32)
+    if num_primitives > 1:
+        one_hot[index] = 1.0
+    return np.concatenate([one_hot, np.asarray(params, np.float32).reshape(-1)])
+
+
 class FlatActionWrapper(gym.ActionWrapper):
     """MAPLE's flat action layout: `[one-hot (K) | parameters (P)]` in one Box(-1, 1, (K + P,)).
 
     The primitive is the argmax of the first K entries, as in the original code; for K = 1 there is
-    no one-hot part.
+    no one-hot part. Any library for continuous actions (Stable-Baselines3's SAC, CleanRL) can train
+    on the wrapped env; `maple_rl.make(task, flat_action=True)` builds it wrapped.
     """
 
     def __init__(self, env: gym.Env) -> None:
