@@ -1,4 +1,4 @@
-"""`maple-rl bench sim|learner|epoch`: speed and memory numbers, each against a baseline in the same run."""
+"""`maple-rl bench sim|learner|epoch|vec`: speed and memory numbers, each against a same-run baseline."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ BENCHES = {
     "sim": ("maple_rl.bench.sim", "run_sim_bench"),
     "learner": ("maple_rl.bench.learner", "run_learner_bench"),
     "epoch": ("maple_rl.bench.epoch", "run_epoch_bench"),
+    "vec": ("maple_rl.bench.vec", "run_vec_bench"),
 }
 
 
@@ -21,7 +22,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--task", default="lift")
     parser.add_argument("--device", default="cpu", help="cpu, cuda or auto (learner bench)")
     parser.add_argument("--precision", default="auto", choices=["auto", "bf16", "fp32"])
-    parser.add_argument("--primitives", type=int, default=60, help="primitives per path (sim bench)")
+    parser.add_argument("--primitives", type=int, default=60, help="primitives per path (sim, vec bench)")
+    parser.add_argument("--envs", type=int, default=2, help="async sub-envs against one env (vec bench)")
     parser.add_argument("--updates", type=int, default=50, help="updates per variant (learner bench)")
     parser.add_argument(
         "--threads", type=int, default=1, help="torch threads of both learners (learner bench; 0: auto)"
