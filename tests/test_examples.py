@@ -1,0 +1,60 @@
+"""The scripts in examples/ run end to end on the real simulator with tiny budgets."""
+
+import runpy
+from pathlib import Path
+
+import imageio.v2 as imageio
+
+from maple_rl.training import apply_overrides, load_preset, train
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+TINY_RUN = {"epochs": "1", "warmup_steps": "40", "expl_steps_per_epoch": "40", "eval_steps": "40"}
+
+
+def example(name):
+    """The example's `main(argv)`."""
+    return runpy.run_path(str(EXAMPLES / name))["main"]
+
+
+def test_stable_baselines3_sac_trains_and_saves_on_flat_lift(tmp_path):
+    out = tmp_path / "sac_lift.zip"
+    argv = [
+        "--steps",
+        "4",
+        "--learning-starts",
+        "2",
+        "--batch-size",
+        "2",
+        "--horizon",
+        "20",
+        "--out",
+        str(out),
+    ]
+    result = example("sb3_sac_lift.py")(argv)
+    assert out.is_file() and result["primitives"] >= 1
+
+
+def test_cleanrl_style_loop_stores_transitions_from_two_async_sub_envs():
+    argv = [
+        "--num-envs",
+        "2",
+        "--total-steps",
+        "8",
+        "--learning-starts",
+        "4",
+        "--batch-size",
+        "4",
+        "--hidden",
+        "16",
+    ]
+    result = example("cleanrl_sac_vec.py")(argv)
+    assert result["transitions"] == 8  # 4 vector steps of 2 sub-envs, no episode ends this early
+
+
+def test_policy_video_example_plays_a_trained_run(tmp_path):
+    run = train(apply_overrides(load_preset("smoke"), TINY_RUN), out=tmp_path / "runs")
+    video = tmp_path / "policy.mp4"
+    argv = [str(run), "--out", str(video), "--size", "64", "--max-primitives", "2"]
+    assert example("record_policy_video.py")(argv)["episodes"] == 1
+    frames = imageio.mimread(video)
+    assert len(frames) > 2 and frames[0].shape == (64, 64, 3)  # the reset frame, then a frame per step
