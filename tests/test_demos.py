@@ -11,8 +11,10 @@ from maple_rl.cli.main import main
 from maple_rl.experiments.demos import record_demos, replay_low_level
 from maple_rl.sim.tasks import reference_sequence
 from maple_rl.sim.wrappers import FlatActionWrapper
+from maple_rl.training import apply_overrides, load_preset, train
 
 ROW_KEYS = ("actions", "rewards", "dones", "states")
+TINY_RUN = {"epochs": "1", "warmup_steps": "40", "expl_steps_per_epoch": "40", "eval_steps": "40"}
 
 
 @pytest.fixture(scope="module")
@@ -94,6 +96,21 @@ def test_robomimic_sequence_dataset_loads_the_demos(lift_demos):
     item = dataset[0]
     assert item["actions"].shape == (3, 7)
     np.testing.assert_allclose(item["obs"]["object"], first_object)
+
+
+def test_policy_demos_roll_out_a_trained_run_on_its_own_task(tmp_path):
+    run = train(apply_overrides(load_preset("smoke"), TINY_RUN), out=tmp_path / "runs")
+    out = tmp_path / "policy.hdf5"
+    result = record_demos("lift", 1, out, policy=run, keep_failures=True)
+    assert result["demos"] == result["attempts"] == 1  # failures kept: the first rollout is written
+    with h5py.File(out) as file:
+        assert json.loads(file["data"].attrs["env_args"])["maple_rl"]["policy"] == str(run)
+        demo = file["data/demo_0"]
+        assert demo.attrs["num_samples"] == len(demo["actions"]) >= 1
+    with pytest.raises(ValueError, match="trained on 'lift', not 'stack'"):
+        record_demos("stack", 1, tmp_path / "x.hdf5", policy=run)
+    with pytest.raises(ValueError, match="noise perturbs the scripted plan"):
+        record_demos("lift", 1, tmp_path / "x.hdf5", policy=run, noise=0.1)
 
 
 def test_bad_demo_options_are_rejected_with_what_to_fix(tmp_path):

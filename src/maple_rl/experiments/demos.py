@@ -144,9 +144,9 @@ def record_demos(
         raise ValueError(f"episodes must be a positive integer, got {episodes}")
     if not 0.0 <= noise <= 2.0:
         raise ValueError(f"noise is the std of the parameters' Gaussian noise, in [0, 2]; got {noise}")
-    agent, options = (None, {}) if policy is None else _policy(policy, task)
     if policy is not None and noise:
         raise ValueError("noise perturbs the scripted plan; leave it at 0 with a policy")
+    agent, options = (None, {}) if policy is None else _policy(policy, task)
     options["clutter"] = clutter
     env = maple_rl.make(task, **options)
     kept: list[Trajectory] = []
