@@ -11,10 +11,8 @@ from maple_rl.cli.main import main
 from maple_rl.experiments.demos import record_demos, replay_low_level
 from maple_rl.sim.tasks import reference_sequence
 from maple_rl.sim.wrappers import FlatActionWrapper
-from maple_rl.training import apply_overrides, load_preset, train
 
 ROW_KEYS = ("actions", "rewards", "dones", "states")
-TINY_RUN = {"epochs": "1", "warmup_steps": "40", "expl_steps_per_epoch": "40", "eval_steps": "40"}
 
 
 @pytest.fixture(scope="module")
@@ -98,8 +96,8 @@ def test_robomimic_sequence_dataset_loads_the_demos(lift_demos):
     np.testing.assert_allclose(item["obs"]["object"], first_object)
 
 
-def test_policy_demos_roll_out_a_trained_run_on_its_own_task(tmp_path):
-    run = train(apply_overrides(load_preset("smoke"), TINY_RUN), out=tmp_path / "runs")
+def test_policy_demos_roll_out_a_trained_run_on_its_own_task(tmp_path, smoke_lift_run):
+    run = smoke_lift_run
     out = tmp_path / "policy.hdf5"
     result = record_demos("lift", 1, out, policy=run, keep_failures=True)
     assert result["demos"] == result["attempts"] == 1  # failures kept: the first rollout is written

@@ -5,10 +5,7 @@ from pathlib import Path
 
 import imageio.v2 as imageio
 
-from maple_rl.training import apply_overrides, load_preset, train
-
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-TINY_RUN = {"epochs": "1", "warmup_steps": "40", "expl_steps_per_epoch": "40", "eval_steps": "40"}
 
 
 def example(name):
@@ -51,8 +48,8 @@ def test_cleanrl_style_loop_stores_transitions_from_two_async_sub_envs():
     assert result["transitions"] == 8  # 4 vector steps of 2 sub-envs, no episode ends this early
 
 
-def test_policy_video_example_plays_a_trained_run(tmp_path):
-    run = train(apply_overrides(load_preset("smoke"), TINY_RUN), out=tmp_path / "runs")
+def test_policy_video_example_plays_a_trained_run(tmp_path, smoke_lift_run):
+    run = smoke_lift_run
     video = tmp_path / "policy.mp4"
     argv = [str(run), "--out", str(video), "--size", "64", "--max-primitives", "2"]
     assert example("record_policy_video.py")(argv)["episodes"] == 1
