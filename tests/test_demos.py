@@ -51,8 +51,25 @@ def test_low_level_demos_replay_through_robosuites_env_step_to_the_stored_states
         for demo in demos:
             assert demo["actions"].shape[1] == 7  # position, axis-angle, gripper
             replayed = replay_low_level(env, demo["seed"], demo["states"][0], demo["actions"])
-            np.testing.assert_allclose(replayed[:-1], demo["states"][1:], atol=1e-5)
+            np.testing.assert_allclose(replayed[:-1], demo["states"][1:], rtol=0, atol=1e-8)
             assert env.task.success(env.sim_env)  # the last action's state solves the task again
+    finally:
+        env.close()
+
+
+def test_pick_place_replay_stays_on_the_stored_states_through_the_grasp(tmp_path):
+    # Grasping the can is where rounded goals (float32 actions) once tipped the replay off by 5 cm.
+    out = tmp_path / "pick_place.hdf5"
+    assert record_demos("pick_place", 1, out, level="low")["demos"] == 1
+    env = maple_rl.make("pick_place", sim_path="robosuite")
+    try:
+        with h5py.File(out) as file:
+            demo = file["data/demo_0"]
+            states, actions, seed = demo["states"][()], demo["actions"][()], int(demo.attrs["seed"])
+        assert actions.dtype == np.float64
+        replayed = replay_low_level(env, seed, states[0], actions)
+        np.testing.assert_allclose(replayed[:-1], states[1:], rtol=0, atol=1e-8)
+        assert env.task.success(env.sim_env)
     finally:
         env.close()
 

@@ -56,8 +56,10 @@ class Trajectory:
     success: bool = False
 
     def add(self, env: PrimitiveEnv, action: np.ndarray, reward: float) -> None:
-        """Append a row that took `action` and earned `reward`, ending in the env's current state."""
-        self.actions.append(np.asarray(action, np.float32))
+        """Append a row that took `action` and earned `reward`, ending in the env's current state.
+
+        Actions stay float64: a float32-rounded OSC goal can tip a grasp the other way on replay."""
+        self.actions.append(np.asarray(action, np.float64))
         self.rewards.append(float(reward))
         self.states.append(flat_state(env))
         self.obs.append(observation_dict(env))
