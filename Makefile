@@ -1,6 +1,7 @@
 # Two commands matter: `make train` (set up, then train MAPLE on Lift with the default preset)
-# and `make test` (set up with the ray extra too, then lint and run the test suite, whose Ray backend
-# tests need it). Both create .venv on first use; `make test` adds ray to an existing one.
+# and `make test` (set up with the ray and robomimic extras too, then lint and run the test suite,
+# whose Ray backend and robomimic tests need them). Both create .venv on first use; `make test` adds
+# the extras to an existing one (robomimic's egl_probe builds with cmake and a C++ compiler).
 PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
@@ -25,7 +26,7 @@ $(STAMP): pyproject.toml constraints.txt
 
 # After $(STAMP): a changed pyproject.toml/constraints.txt reinstalls the base, then this again.
 $(RAY_STAMP): $(STAMP)
-	$(BIN)/pip install -q -c constraints.txt -e '.[dev,ray]'
+	$(BIN)/pip install -q -c constraints.txt -e '.[dev,ray,robomimic]'
 	touch $(RAY_STAMP)
 
 venv: $(STAMP)
