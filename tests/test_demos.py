@@ -128,6 +128,18 @@ def test_policy_demos_roll_out_a_trained_run_on_its_own_task(tmp_path, smoke_lif
         record_demos("lift", 1, tmp_path / "x.hdf5", policy=run, noise=0.1)
 
 
+def test_noise_perturbs_the_plans_parameters_and_clutter_reaches_the_scene(tmp_path, lift_demos):
+    out = tmp_path / "noisy.hdf5"
+    result = record_demos("lift", 1, out, clutter="low", noise=0.05)
+    assert result["demos"] == 1 == result["successes"]
+    with h5py.File(out) as noisy, h5py.File(lift_demos["primitive"]) as clean:
+        assert json.loads(noisy["data"].attrs["env_args"])["maple_rl"]["options"] == {"clutter": "low"}
+        noisy_demo, clean_demo = noisy["data/demo_0"], clean["data/demo_0"]
+        assert noisy_demo["states"].shape[1] > clean_demo["states"].shape[1]  # the clutter's objects
+        rows = min(len(noisy_demo["actions"]), len(clean_demo["actions"]))
+        assert not np.allclose(noisy_demo["actions"][:rows], clean_demo["actions"][:rows])
+
+
 def test_bad_demo_options_are_rejected_with_what_to_fix(tmp_path):
     with pytest.raises(ValueError, match="unknown level"):
         record_demos("lift", 1, tmp_path / "x.hdf5", level="joint")
