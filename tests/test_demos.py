@@ -33,7 +33,7 @@ def check_layout(path):
         assert sorted(data) == ["demo_0", "demo_1"]
         assert data.attrs["total"] == sum(demo.attrs["num_samples"] for demo in demos)
         env_args = json.loads(data.attrs["env_args"])
-        assert env_args["env_name"] == "Lift" and env_args["type"] == 1
+        assert env_args["env_name"] == "MapleLift" and env_args["type"] == 1
         for demo in demos:
             rows = demo.attrs["num_samples"]
             assert all(len(demo[key]) == rows for key in ROW_KEYS)

@@ -219,18 +219,16 @@ def replay_low_level(env: PrimitiveEnv, seed: int, state: np.ndarray, actions: n
     """The flat states after each low-level action, replayed with robosuite's `env.step` from `state`
     (after a reset with the demo's `seed`, so that the controllers start as when it was recorded).
 
-    The env opens or closes the Panda gripper at once (`PrimitiveEnv._apply`; robosuite 1.5 alone would
-    ramp it by 0.2 per step), so the replay sets the gripper the same way before each step.
+    The env ramps the gripper command on every substep as the original did (`sim.gripper`), not by
+    robosuite 1.5's 0.2 per step, so the replay sets the ramp's direction the same way before each step.
     """
     env.reset(seed=int(seed))
     sim = env.sim_env.sim
     sim.set_state_from_flattened(state)
     sim.forward()
-    gripper = env.sim_env.robots[0].gripper["right"]
     states = []
     for action in np.asarray(actions, np.float64):
-        if gripper.dof and action[-1]:
-            gripper.current_action = action[-1] * np.array([-1.0, 1.0])
-        env.sim_env.step(action)
+        env.command_gripper(float(action[-1]) if env.sim_env.action_dim > 6 else 0.0)
+        env.sim_env.step(action[: env.sim_env.action_dim])
         states.append(flat_state(env))
     return np.stack(states)

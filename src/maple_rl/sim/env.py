@@ -237,9 +237,13 @@ class PrimitiveEnv(gym.Env):
             stiffen_fingers(self.sim_env)  # the fingers' servo as stiff as the fork's
         return obs
 
-    def _apply(self, command: Command) -> RobotState:
+    def command_gripper(self, gripper: float) -> None:
+        """Ramp the gripper toward open (< 0) or closed (> 0), or hold it (0), from the next substep on."""
         if self._gripper_ramp is not None:
-            self._gripper_ramp.command(command.gripper)
+            self._gripper_ramp.command(gripper)
+
+    def _apply(self, command: Command) -> RobotState:
+        self.command_gripper(command.gripper)
         # The state after the previous control step (or the primitive's start) is still current.
         command = Command(command.pos, limited_yaw(command.yaw, self._state.eef_yaw), command.gripper)
         if self._fast is None:
