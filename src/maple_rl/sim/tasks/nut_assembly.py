@@ -1,49 +1,35 @@
-"""NutAssemblyRound: put the round nut onto the round peg (spec section 3; robosuite's env, MAPLE's
-table height and lift target)."""
+"""NutAssemblyRound: put the round nut onto the round peg (spec section 3).
+
+robosuite 1.5's env with the pegs of MAPLE's fork (`maple_rl.sim.scenes.nut_scene`), MAPLE's table
+offset (-0.075, 0, 0.8), its workspace (the base one) and its lift target.
+"""
 
 from __future__ import annotations
 
+import importlib
 from typing import Any
 
 import numpy as np
 
-from maple_rl.sim.primitives import Workspace
 from maple_rl.sim.tasks.base import DEFAULT_THRESHOLDS, PlanStep, Task
 from maple_rl.sim.tasks.lift import body_yaw, fold_yaw, is_grasped
 from maple_rl.sim.tasks.pick_place import staged_placement_reward
 
-LIFT_TARGET = 0.15  # m above the table (robosuite: 0.20)
-REACH_HEIGHT = 0.95  # the reach keypoint's z above the peg (spec section 2)
-DROP_HEIGHT = 0.97  # nut centre's z where the scripted plan lets go (peg top is below it)
+LIFT_TARGET = 0.15  # m above the table body's centre, 0.775 (robosuite: 0.20)
+REACH_HEIGHT = 0.95  # the reach keypoint's z above the peg, 5 cm above its top (fork: 0.95)
 NUT_REST = 0.01  # m: the resting nut's centre above the table
-DROP_TOLERANCE = 0.015  # m: nut centre this close to the peg's axis is released
-MAX_PLAN_STEPS = 8
-STAGING_OFFSET = 0.06  # m: the nut first stops this far short of the peg, toward the robot
 HANDLE_OFFSET = 0.06  # m: the handle's centre from the nut's centre, along the nut's x
-WALL_OFFSET = 0.042  # m: each ring wall's centre from the nut's centre (walls 2.2 cm thick)
-
-# robosuite 1.5's round peg stands at x = 0.23, beyond the base bounds' x <= 0.15: the bounds and the
-# controller limits reach to x = 0.35 here so the nut can be carried over the peg. The peg's top is at
-# z 0.95, MAPLE's safe height: a nut carried there hits it, so the safe height is 1.00 (reach z 1.02).
-NUT_WORKSPACE = Workspace(
-    low=(-0.30, -0.30, 0.80),
-    high=(0.35, 0.30, 1.02),
-    lift_height=1.0,
-    position_limits=((-0.30, -0.30, 0.75), (0.35, 0.30, 1.15)),
-    overrides={
-        "grasp": ((-0.30, -0.30, 0.80), (0.35, 0.30, 0.85)),
-        "push": ((-0.30, -0.30, 0.80), (0.35, 0.30, 0.85)),
-    },
-)
+ALIGN_TOLERANCE = 0.005  # m: the nut's centre this close to the peg's axis is lowered (1.1 cm clearance)
+LOWER_DEPTH = 0.03  # m: the lowering reach aims the nut's centre this far below the peg's top
+AROUND_PEG = 0.03  # m: the success check's distance from the peg's axis
+MAX_PLAN_STEPS = 10
 
 
 class NutAssemblyRound(Task):
     """The round nut must sit around the round peg, below table + 5 cm, with the gripper away."""
 
     name = "nut_assembly"
-    robosuite_env = "NutAssemblyRound"
-    robosuite_kwargs = {"table_offset": (0.0, 0.0, 0.80)}
-    workspace = NUT_WORKSPACE
+    robosuite_env = "MapleNutAssemblyRound"
     thresholds = {**DEFAULT_THRESHOLDS, "grasp": (0.06, 0.06, 0.06)}
     multipliers = {
         "maple": {"reach": 0.1, "grasp": 0.35, "lift": 0.5, "hover": 0.7, "on_peg": 1.0},
@@ -51,6 +37,9 @@ class NutAssemblyRound(Task):
         "uniform": {"reach": 1.0, "grasp": 1.0, "lift": 1.0, "hover": 1.0, "on_peg": 1.0},
     }
     plan = ("grasp", "reach", "release")
+
+    def __init__(self) -> None:
+        importlib.import_module("maple_rl.sim.scenes.nut_scene")  # registers MapleNutAssemblyRound
 
     def keypoints(self, env: Any) -> dict[str, list[np.ndarray] | None]:
         """Grasp at the nut's body, reach above the round peg; pushing is never afforded."""
@@ -68,7 +57,8 @@ class NutAssemblyRound(Task):
             target_type="site",
             return_distance=True,
         )
-        dz = max(env.table_offset[2] + LIFT_TARGET - nut[2], 0.0)
+        # The fork measures the lift target from the table body's centre (its top is 2.5 cm higher).
+        dz = max(env.sim.data.body_xpos[env.table_body_id][2] + LIFT_TARGET - nut[2], 0.0)
         return {
             "reach": 1.0 - float(np.tanh(10.0 * handle)),
             "grasp": float(grasped),
@@ -96,41 +86,40 @@ class NutAssemblyRound(Task):
         }
 
     def plan_step(self, env: Any, step: int) -> PlanStep | None:
-        """Grasp the nut where the hand ends nearest the robot once the nut is over the peg (the
-        handle or a ring wall), carry the nut's centre over the peg, release."""
+        """Grasp the nut's handle, carry its centre over the peg at the safe height, lower it onto
+        the peg's top, release."""
         if self.success(env) or step >= MAX_PLAN_STEPS:
             return None
         nut = self._nut(env)
         if not is_grasped(env, self._nut_object(env)):
-            point, yaw = self._grasp_point(env)
             # The nut is spawned above the table and falls during the approach: aim at its resting height.
-            return PlanStep(
-                "grasp", pos=np.array([point[0], point[1], env.table_offset[2] + NUT_REST]), yaw=yaw
+            handle = nut[:2] + HANDLE_OFFSET * np.array(
+                [np.cos(nut_yaw := self._nut_yaw(env)), np.sin(nut_yaw)]
             )
-        peg = self._peg(env)
-        drop = np.array([peg[0], peg[1], DROP_HEIGHT])
-        eef = env.sim.data.site_xpos[env.robots[0].eef_site_id["right"]]
-        # A long sweep overshoots a few cm and can straighten the arm at the peg's x (the elbow at its
-        # limit, where the arm cannot pull back): stop short of the peg first, on the robot's side.
-        staging = drop - np.array([STAGING_OFFSET, 0.0, 0.0])
-        if np.linalg.norm(nut[:2] - drop[:2]) > STAGING_OFFSET + DROP_TOLERANCE:
-            return PlanStep("reach", pos=staging + (eef - nut))
-        if np.linalg.norm(nut[:2] - drop[:2]) > DROP_TOLERANCE or abs(nut[2] - drop[2]) > 0.02:
-            return PlanStep("reach", pos=drop + (eef - nut))
-        return PlanStep("release")
+            # The fingers close along gripper yaw + pi/2, across the handle.
+            return PlanStep(
+                "grasp", pos=np.append(handle, env.table_offset[2] + NUT_REST), yaw=fold_yaw(nut_yaw, np.pi)
+            )
+        peg, top = self._peg(env), self._peg_top(env)
+        if nut[2] < top and np.linalg.norm(nut[:2] - peg[:2]) < AROUND_PEG:
+            return PlanStep("release")  # below the top and this near the axis, the ring is around the peg
+        hand = env.sim.data.site_xpos[env.robots[0].eef_site_id["right"]] - nut  # as the nut hangs now
+        if np.linalg.norm(nut[:2] - peg[:2]) > ALIGN_TOLERANCE:
+            return PlanStep("reach", pos=np.append(peg[:2] + hand[:2], REACH_HEIGHT))
+        # The reach stops within 2 cm of its goal, so the goal lies LOWER_DEPTH below the top.
+        return PlanStep("reach", pos=np.append(peg[:2], top - LOWER_DEPTH) + hand)
 
-    def _grasp_point(self, env: Any) -> tuple[np.ndarray, float]:
-        """The grasp (xy, gripper yaw) on the handle or one of the three free ring walls whose offset
-        from the nut's centre points most toward the robot (-x): carried over the peg at x = 0.23,
-        the hand then stays within the arm's reach (x <= 0.20) at drop height."""
-        nut_yaw = body_yaw(env, env.obj_body_id[self._nut_object(env).name])
-        # (direction from the centre, distance): the handle along the nut's x, the walls at 90 deg steps.
-        holds = [(nut_yaw, HANDLE_OFFSET)] + [(nut_yaw + k * np.pi / 2, WALL_OFFSET) for k in (1, 2, 3)]
-        direction, distance = min(holds, key=lambda hold: hold[1] * np.cos(hold[0]))
-        point = self._nut(env)[:2] + distance * np.array([np.cos(direction), np.sin(direction)])
-        # The fingers close along gripper yaw + pi/2: across the handle, or radially across a wall.
-        yaw = direction if distance == HANDLE_OFFSET else direction - np.pi / 2
-        return point, fold_yaw(yaw, np.pi)
+    def _nut_yaw(self, env: Any) -> float:
+        return body_yaw(env, env.obj_body_id[self._nut_object(env).name])
+
+    @staticmethod
+    def _peg_top(env: Any) -> float:
+        """World z of the round peg's top (its body centre plus the cylinder's half-length)."""
+        model = env.sim.model._model
+        cylinder = next(
+            g for g in np.flatnonzero(model.geom_bodyid == env.peg2_body_id) if model.geom_type[g] == 5
+        )
+        return float(env.sim.data.body_xpos[env.peg2_body_id][2] + model.geom_size[cylinder][1])
 
     @staticmethod
     def _nut_object(env: Any) -> Any:

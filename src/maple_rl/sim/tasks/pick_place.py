@@ -1,11 +1,13 @@
 """PickPlaceCan: carry the can from bin 1 into its quadrant of bin 2 (spec section 3).
 
-robosuite's PickPlaceCan in single-object mode 2 with MAPLE's bin positions, its lift target
-(bin 2 + 0.20 m instead of + 0.25 m) and its placement margin (0.095 m instead of 0.05 m).
+robosuite's PickPlaceCan in single-object mode 2 with MAPLE's object order (the can is object 0,
+so its quadrant is bin 2's (-x, -y) one; `maple_rl.sim.scenes.pick_place_scene`), bin positions,
+lift target (bin 2 + 0.20 m instead of + 0.25 m) and placement margin (0.095 m instead of 0.05 m).
 """
 
 from __future__ import annotations
 
+import importlib
 from typing import Any
 
 import numpy as np
@@ -37,16 +39,16 @@ def staged_placement_reward(stages: dict[str, float], multipliers: dict[str, flo
 
 
 class PickPlaceCan(Task):
-    """Put the can into the bin-2 quadrant robosuite assigns to it, with the gripper away from it."""
+    """Put the can into its bin-2 quadrant (the fork's, nearest bin 1), with the gripper away from it."""
 
     name = "pick_place"
-    robosuite_env = "PickPlaceCan"
+    robosuite_env = "MaplePickPlaceCan"
     robosuite_kwargs = {"bin1_pos": BIN1_POS, "bin2_pos": BIN2_POS}
     workspace = Workspace(
         low=(-0.15, -0.50, 0.82),
         high=(0.15, 0.50, 1.02),
         lift_height=1.0,
-        position_limits=((-0.20, -0.50, 0.75), (0.20, 0.50, 1.15)),
+        position_limits=((-0.15, -0.50, 0.75), (0.15, 0.50, 1.15)),
         overrides={
             "grasp": ((-0.15, -0.50, 0.82), (0.15, 0.50, 0.88)),
             "push": ((-0.15, -0.50, 0.82), (0.15, 0.50, 0.88)),
@@ -60,6 +62,9 @@ class PickPlaceCan(Task):
         "uniform": {"reach": 1.0, "grasp": 1.0, "lift": 1.0, "hover": 1.0, "in_bin": 1.0},
     }
     plan = ("grasp", "reach", "release")
+
+    def __init__(self) -> None:
+        importlib.import_module("maple_rl.sim.scenes.pick_place_scene")  # registers MaplePickPlaceCan
 
     def configure_scene(self, env: Any) -> None:
         """Keep the can PLACEMENT_MARGIN away from bin 1's walls, as MAPLE does."""
