@@ -92,11 +92,10 @@ class NutAssemblyRound(Task):
             return None
         nut = self._nut(env)
         if not is_grasped(env, self._nut_object(env)):
+            # The handle lies along the nut's x; the fingers close along gripper yaw + pi/2, across it.
+            nut_yaw = body_yaw(env, env.obj_body_id[self._nut_object(env).name])
+            handle = nut[:2] + HANDLE_OFFSET * np.array([np.cos(nut_yaw), np.sin(nut_yaw)])
             # The nut is spawned above the table and falls during the approach: aim at its resting height.
-            handle = nut[:2] + HANDLE_OFFSET * np.array(
-                [np.cos(nut_yaw := self._nut_yaw(env)), np.sin(nut_yaw)]
-            )
-            # The fingers close along gripper yaw + pi/2, across the handle.
             return PlanStep(
                 "grasp", pos=np.append(handle, env.table_offset[2] + NUT_REST), yaw=fold_yaw(nut_yaw, np.pi)
             )
@@ -105,12 +104,9 @@ class NutAssemblyRound(Task):
             return PlanStep("release")  # below the top and this near the axis, the ring is around the peg
         hand = env.sim.data.site_xpos[env.robots[0].eef_site_id["right"]] - nut  # as the nut hangs now
         if np.linalg.norm(nut[:2] - peg[:2]) > ALIGN_TOLERANCE:
-            return PlanStep("reach", pos=np.append(peg[:2] + hand[:2], REACH_HEIGHT))
+            return PlanStep("reach", pos=np.append(peg[:2] + hand[:2], REACH_HEIGHT))  # at the safe height
         # The reach stops within 2 cm of its goal, so the goal lies LOWER_DEPTH below the top.
         return PlanStep("reach", pos=np.append(peg[:2], top - LOWER_DEPTH) + hand)
-
-    def _nut_yaw(self, env: Any) -> float:
-        return body_yaw(env, env.obj_body_id[self._nut_object(env).name])
 
     @staticmethod
     def _peg_top(env: Any) -> float:
