@@ -151,7 +151,11 @@ def test_scripted_plan_solves_the_task(fixture, request):
     env = request.getfixturevalue(fixture)
     runs = [run_plan_episode(env, seed) for seed in (2, 3)]
     assert all(run["success"] for run in runs), runs
-    assert runs[0]["primitives"][: len(env.task.plan)] == list(env.task.plan)
+    # The cube plans may repeat a reach to bring the cube over its target before releasing it.
+    sequence = [
+        name for i, name in enumerate(runs[0]["primitives"]) if i == 0 or name != runs[0]["primitives"][i - 1]
+    ]
+    assert sequence[: len(env.task.plan)] == list(env.task.plan)
 
 
 def test_cleanup_plan_solves_held_out_episodes(cleanup_env):

@@ -27,6 +27,9 @@ from maple_rl.sim.tasks.lift import fold_yaw
 
 LIFT_MARGIN = 0.04  # lifted: more than 4 cm above the resting height
 DROP_HEIGHT = 0.015  # the plan releases a cube this far above its resting place
+# The plan lets a cube go once it is this close to its release point in x, y (a reach stops within
+# 2 cm): the gripper opens over a few control steps, carrying the cube along meanwhile.
+RELEASE_TOLERANCE = 0.01
 STAGES = ("reach", "grasp", "lift", "align", "place")
 SEQUENCE_MULTIPLIERS = {
     # robosuite Stack's levels: reach 0.25 + grasp 0.25, lift 1 + align 0.5, place 2.
@@ -111,18 +114,25 @@ class CubeSequenceTask(CustomSceneTask):
         return self.target(env, index) + np.array([0.0, 0.0, DROP_HEIGHT])
 
     def plan_step(self, env: Any, step: int) -> PlanStep | None:
-        """Per cube, in order: grasp it, reach so it is just above its target, release."""
-        index, phase = divmod(step, 3)
-        if index >= len(self.order):
+        """The next cube to place: grasp it, reach until it is just above its target, release; a cube
+        that was dropped or knocked off is grasped again."""
+        if self.success(env) or step >= self.max_plan_steps:
             return None
+        index = self.placed_count(env)
         cube = self.order[index]
-        if phase == 0:
+        if not holds(env, cube):
             # A cube looks the same every quarter turn: take the smallest turn that matches it.
             yaw = fold_yaw(object_yaw(env, cube), np.pi / 2)
             return PlanStep("grasp", pos=object_pos(env, cube), yaw=yaw)
-        if phase == 1:
+        release = self.release_point(env, index)
+        if np.linalg.norm(object_pos(env, cube)[:2] - release[:2]) > RELEASE_TOLERANCE:
             # Aim the gripper so that the cube, wherever it sits between the fingers, is centred.
             held_offset = object_pos(env, cube) - gripper_pos(env)
             held_offset[2] = 0.0
-            return PlanStep("reach", pos=self.release_point(env, index) - held_offset)
+            return PlanStep("reach", pos=release - held_offset)
         return PlanStep("release")
+
+    @property
+    def max_plan_steps(self) -> int:
+        """Primitives the scripted plan may use: three per cube plus retries."""
+        return 4 * len(self.plan)
