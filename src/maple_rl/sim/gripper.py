@@ -47,18 +47,14 @@ class GripperRamp:
         # The Panda's two actuators move in opposite directions: finger 1 opens toward +, finger 2 toward -.
         self.step[:] = RAMP_PER_SUBSTEP * np.sign(gripper) * np.array([-1.0, 1.0])[: len(self.step)]
 
-    def advance(self) -> np.ndarray:
-        """One substep: move the command and return it."""
-        np.clip(self.value + self.step, -1.0, 1.0, out=self.value)
-        return self.value
-
     # -- robosuite's interpolator interface ---------------------------------------------------------
     def set_goal(self, goal: np.ndarray) -> None:
         """robosuite's formatted action is ignored: `command` sets the direction."""
 
     def get_interpolated_goal(self) -> np.ndarray:
-        """The command for this substep (robosuite's gripper controller calls this every substep)."""
-        return self.advance().copy()
+        """One substep: move the command and return it (robosuite's gripper controller calls this)."""
+        np.clip(self.value + self.step, -1.0, 1.0, out=self.value)
+        return self.value.copy()
 
     def install(self, sim_env: Any, arm: str = "right") -> None:
         """Make the live gripper controller of `sim_env`'s robot use this ramp (after every reset)."""
