@@ -144,3 +144,19 @@ def test_can_controller_limits_x_within_0_15(pnp_env):
     workspace = pnp_env.task.workspace
     np.testing.assert_allclose(workspace.clip_goal(np.array([0.20, 0.40, 1.0])), (0.15, 0.40, 1.0))
     np.testing.assert_allclose(workspace.clip_goal(np.array([-0.20, -0.40, 1.0])), (-0.15, -0.40, 1.0))
+
+
+def test_the_first_observation_of_an_episode_holds_the_gripper_relative_nut_pose():
+    # robosuite 1.5's reset leaves the gripper-relative entries at zero; the env recomputes them.
+    env = maple_rl.make("nut_assembly")
+    try:
+        obs, _ = env.reset(seed=0)
+        nut = env.sim_env.sim.data.body_xpos[
+            env.sim_env.obj_body_id[env.sim_env.nuts[env.sim_env.nut_id].name]
+        ]
+        eef = env.robot_state().eef_pos
+        relative = obs[11:14]  # object state: gripper-relative position first (robosuite 1.5's order)
+        assert np.linalg.norm(relative) > 0.1
+        assert np.linalg.norm(relative) == pytest.approx(np.linalg.norm(nut - eef), abs=0.02)
+    finally:
+        env.close()

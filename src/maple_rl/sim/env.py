@@ -229,13 +229,16 @@ class PrimitiveEnv(gym.Env):
         return self.primitive_names.index(name), params
 
     def _reset_sim(self) -> dict:
-        obs = self.sim_env.reset()
+        self.sim_env.reset()
         if self._gripper_ramp is not None:
             # robosuite rebuilds its controllers on reset; the command restarts half open, as robosuite's.
             self._gripper_ramp.reset()
             self._gripper_ramp.install(self.sim_env)
             stiffen_fingers(self.sim_env)  # the fingers' servo as stiff as the fork's
-        return obs
+        # robosuite 1.5's reset computes some observables (NutAssembly's and PickPlace's gripper-relative
+        # object pose) before the values they read are cached, so they come out as zeros; the original
+        # computed them from the state. A second pass reads them from the state.
+        return self.sim_env._get_observations(force_update=True)
 
     def command_gripper(self, gripper: float) -> None:
         """Ramp the gripper toward open (< 0) or closed (> 0), or hold it (0), from the next substep on."""
