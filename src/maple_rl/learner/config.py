@@ -20,10 +20,11 @@ class SACConfig:
     batch_size: int = 1024
     # Entropy targets: task policy scale * ln K, parameter policy scale * P. Epochs <= the switch epoch
     # use the "initial" scales, later ones the "final" scales; -1 uses the final scales from the start
-    # (the thesis preset skips the high-entropy phase).
+    # (the thesis preset skips the high-entropy phase). task_entropy_final None: the task's own
+    # scale, which the trainer fills in (the maple preset: the original's per-task value).
     entropy_switch_epoch: int = 200
     task_entropy_initial: float = 0.97
-    task_entropy_final: float = 0.5
+    task_entropy_final: float | None = 0.5
     param_entropy_initial: float = 0.0
     param_entropy_final: float = -1.0
     precision: str = "auto"  # "auto" (bf16 where the hardware has it), "bf16" or "fp32"
@@ -48,6 +49,8 @@ def entropy_targets(
     config: SACConfig, num_primitives: int, param_dim: int, epoch: int
 ) -> tuple[float, float]:
     """(task-policy target, parameter-policy target) for this epoch; K = 1 gives a task target of 0."""
+    if config.task_entropy_final is None:
+        raise ValueError("sac.task_entropy_final is None: give the task's scale (the trainer fills it in)")
     initial = epoch <= config.entropy_switch_epoch
     task_scale = config.task_entropy_initial if initial else config.task_entropy_final
     param_scale = config.param_entropy_initial if initial else config.param_entropy_final

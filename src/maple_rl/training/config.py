@@ -101,8 +101,9 @@ class TrainConfig:
 
 
 def _maple() -> TrainConfig:
-    # The original code (maple_spec.md sections 4 and 6): SACConfig's defaults already are MAPLE's.
-    return TrainConfig(preset="maple")
+    # The original code (maple_spec.md sections 4 and 6): SACConfig's defaults are MAPLE's, apart
+    # from the task-entropy scale, which the original sets per task (Peg 0.375).
+    return TrainConfig(preset="maple", sac=SACConfig(task_entropy_final=None))
 
 
 def _thesis() -> TrainConfig:

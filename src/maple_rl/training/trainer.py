@@ -32,6 +32,7 @@ from tqdm import tqdm
 import maple_rl
 from maple_rl.learner import HybridSAC, ReplayBuffer
 from maple_rl.learner.threads import resolve_threads, set_threads, update_is_thread_invariant
+from maple_rl.sim.tasks import TASKS, Task
 from maple_rl.training.async_collector import PipelinedExploration
 from maple_rl.training.checkpoint import find_checkpoint, load_checkpoint, save_checkpoint
 from maple_rl.training.collector import Collector, agent_obs_dim, build_prior, shaping_mean, summarize
@@ -60,8 +61,18 @@ def build_env(cfg: TrainConfig, **extra: Any) -> gym.Env:
 def build_agent(
     cfg: TrainConfig, obs_dim: int, num_primitives: int, param_dim: int, device: str
 ) -> HybridSAC:
-    """A fresh HybridSAC of these sizes; cfg.torch_threads governs torch's thread count."""
-    sac = dataclasses.replace(cfg.sac, num_threads=resolve_threads(cfg.torch_threads))
+    """A fresh HybridSAC of these sizes; cfg.torch_threads governs torch's thread count.
+
+    sac.task_entropy_final None (the maple preset) takes the task's own scale.
+    """
+    task_entropy = cfg.sac.task_entropy_final
+    if task_entropy is None:
+        task_entropy = (
+            TASKS[cfg.env.task].task_entropy_final if cfg.env.task in TASKS else Task.task_entropy_final
+        )
+    sac = dataclasses.replace(
+        cfg.sac, num_threads=resolve_threads(cfg.torch_threads), task_entropy_final=task_entropy
+    )
     return HybridSAC(obs_dim, num_primitives, param_dim, config=sac, device=device)
 
 

@@ -1,9 +1,11 @@
-"""MAPLE's Peg Insertion scene: a peg with a green tip and a fixed block with a square blind hole.
+"""MAPLE's Peg Insertion scene: a peg with a green tip and a fixed block with a square through hole.
 
-Dimensions from the original (spec section 3): peg body box half (0.075, 0.02, 0.02) plus a green
-tip box half (0.025, 0.02, 0.02) centred 0.10 behind the body's centre, density 100; the hole
-(6 x 6 cm, 16 cm deep) is centred at table-relative (0, -0.30, 0.125) and opens towards +y (the
-original's block turned by -90 deg). The block is built from boxes around the hole.
+Dimensions from the original (the robosuite fork's `objects/peg.xml` and
+`arenas/table_arena_block.xml`): peg body box half (0.075, 0.02, 0.02) plus a green tip box half
+(0.025, 0.02, 0.02) centred 0.10 behind the body's centre, density 100, friction (0.95, 0.3, 0.2),
+condim 4, solimp (0.998, 0.998, 0.001). The block (40 cm wide, 16 cm deep, 20 cm high, standing on
+the table) has a 6 x 6 cm hole through it along world y, centred 10 cm above the table top (the
+fork's 0.125 above the table body's centre); it is built from the fork's four boxes around the hole.
 """
 
 from __future__ import annotations
@@ -21,10 +23,14 @@ PEG_TIP_HALF = (0.025, 0.02, 0.02)
 PEG_TIP_OFFSET = -0.10  # tip centre from the body box's centre, along the peg's x axis
 # The peg's root body is its bounding box's centre: x in [-0.125, 0.075] about the body box.
 PEG_ROOT_TO_BODY = 0.025
-HOLE_OFFSET = (0.0, -0.30, 0.125)  # table-relative hole centre
+PEG_FRICTION = (0.95, 0.3, 0.2)
+PEG_CONDIM = 4
+PEG_SOLIMP = (0.998, 0.998, 0.001)
+HOLE_OFFSET = (0.0, -0.30, 0.10)  # hole centre, relative to the table top's centre
 HOLE_HALF = 0.03  # half of the 6 cm square opening
 HOLE_HALF_DEPTH = 0.08  # 16 cm deep
-WALL = 0.01  # half thickness of the block's walls
+BLOCK_HALF_WIDTH = 0.20  # along world x
+BLOCK_HALF_HEIGHT = 0.10
 PEG_START = Placement(
     x_range=(-0.08, 0.08),
     y_range=(-0.08, 0.08),
@@ -45,31 +51,30 @@ class MaplePegInHole(TabletopScene):
             geom_locations=((PEG_ROOT_TO_BODY, 0.0, 0.0), (PEG_ROOT_TO_BODY + PEG_TIP_OFFSET, 0.0, 0.0)),
             geom_names=("body", "tip"),
             geom_rgbas=((0.6, 0.6, 0.6, 1.0), (0.1, 0.7, 0.1, 1.0)),
+            geom_frictions=(PEG_FRICTION, PEG_FRICTION),
+            geom_condims=(PEG_CONDIM, PEG_CONDIM),
             density=100.0,
+            solimp=PEG_SOLIMP,
             locations_relative_to_center=True,
         )
         return [(self.peg, PEG_START)]
 
     def add_scenery(self, arena) -> None:
-        """Side walls, roof, pedestal and back wall around the hole (its axis along world y)."""
-        hole = self.hole_pos
-        table_z = self.table_offset[2]
+        """The block's side boxes, roof and floor around the through hole (its axis along world y)."""
         depth = HOLE_HALF_DEPTH
-        side_half = (WALL, depth, HOLE_HALF + 2 * WALL)
-        pedestal_half_z = (hole[2] - HOLE_HALF - table_z) / 2
+        side_half_x = (BLOCK_HALF_WIDTH - HOLE_HALF) / 2
+        roof_half_z = (BLOCK_HALF_HEIGHT - HOLE_HALF) / 2
+        side = (side_half_x, depth, BLOCK_HALF_HEIGHT)
+        roof = (HOLE_HALF, depth, roof_half_z)
         boxes = {
-            "block_left": ((-HOLE_HALF - WALL, 0.0, 0.0), side_half),
-            "block_right": ((HOLE_HALF + WALL, 0.0, 0.0), side_half),
-            "block_roof": ((0.0, 0.0, HOLE_HALF + WALL), (HOLE_HALF, depth, WALL)),
-            "block_pedestal": (
-                (0.0, 0.0, -HOLE_HALF - pedestal_half_z),
-                (HOLE_HALF + 2 * WALL, depth, pedestal_half_z),
-            ),
-            "block_back": ((0.0, -depth - WALL, 0.0), (HOLE_HALF + 2 * WALL, WALL, HOLE_HALF + 2 * WALL)),
+            "block_left": ((-HOLE_HALF - side_half_x, 0.0, 0.0), side),
+            "block_right": ((HOLE_HALF + side_half_x, 0.0, 0.0), side),
+            "block_roof": ((0.0, 0.0, HOLE_HALF + roof_half_z), roof),
+            "block_floor": ((0.0, 0.0, -HOLE_HALF - roof_half_z), roof),
         }
         wood = (0.55, 0.4, 0.25, 1.0)
         for name, (offset, half) in boxes.items():
-            arena.worldbody.append(static_box(name, hole + np.asarray(offset), half, wood))
+            arena.worldbody.append(static_box(name, self.hole_pos + np.asarray(offset), half, wood))
 
     def setup_scene_references(self) -> None:
         """The tip geom, for grasp checks."""

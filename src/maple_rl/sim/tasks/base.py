@@ -60,6 +60,9 @@ class Task(ABC):
     multipliers: ClassVar[dict[str, dict[str, float]]]
     plan: ClassVar[tuple[str, ...]]  # primitive names of the scripted plan (the reference sequence)
     controls_yaw: ClassVar[bool] = True  # False: position-only control, yaw parameters are ignored
+    # The original's task-policy entropy scale after the high-entropy phase (MAPLE's train.py
+    # `one_hot_factor`); the maple preset's target is this times ln K.
+    task_entropy_final: ClassVar[float] = 0.5
 
     def configure_scene(self, env: Any) -> None:
         """Adjust the robosuite env once after it is built (e.g. placement ranges); none by default."""

@@ -7,8 +7,10 @@ axis (0: centred in the hole; the hole is 16 cm deep, the body 15 cm long), d = 
 from the hole axis, cos = a . (0, -1, 0) (1: pointing straight into the hole).
 Observation (object state, 16): peg position (3) and quaternion (xyzw, 4), tip minus gripper
 position (3), hole position (3), cos, t, d.
-Stage rewards: reach = 1 - tanh(10 d(gripper, tip)); grasp = tip held; align = tip held and
-(1 (1 - tanh(10 (1 - cos))) + 1 (1 - tanh(10 d)) + 5 (1 - tanh(10 |t|))) / 7; insert = success.
+Stage rewards: reach = 1 - tanh(10 d(gripper, tip)); grasp = tip held; align = tip held and the
+original's coupled score (the robosuite fork's `peg_in_hole.py`): c = 1 - tanh(1.5 (1 - cos)),
+dd = (1 - tanh(15 d)) c, tt = (1 - tanh(7.5 |t|)) c dd, align = (c + dd + 5 tt) / 7, so the depth
+term pays only on the hole's axis, pointing into it; insert = success.
 Success: d < 0.05, |t| <= 0.05, cos > 0.95.
 """
 
@@ -37,6 +39,7 @@ ROOT_TO_TIP = -0.075
 REACH_OFFSET = np.array([0.0, 0.30, 0.0])  # reach keypoint in front of the hole (spec)
 SUCCESS_D, SUCCESS_T, SUCCESS_COS = 0.05, 0.05, 0.95
 ALIGN_WEIGHTS = {"cos": 1.0, "d": 1.0, "t": 5.0}
+ALIGN_SCALES = {"cos": 1.5, "d": 15.0, "t": 7.5}  # tanh scales (the fork's 3.0 on (1 - cos) / 2 for cos)
 # The plan: turn the peg at a safe distance, line it up with its front 4 cm before the opening
 # (centre 0.195 m out of the hole's centre), then sweep it in until its centre is 1 cm short.
 TURN_STANDOFF = 0.30
@@ -45,10 +48,12 @@ INSERTED_T = 0.01
 SAFE_Z = 0.95
 YAW_MARGIN = 0.02  # keep goals just inside the +-pi/2 yaw range (the ends fold onto each other)
 
-# Reach and align aim up to the hole's height; push sweeps at it (base z range up to 0.95).
+# Reach and align aim up to the hole's height; push sweeps at it (base z range up to 0.95). The
+# controller's z limit is the original's 1.00 (MAPLE's train.py, peg_ins).
 PEG_WORKSPACE = Workspace(
     low=(-0.30, -0.30, 0.80),
     high=(0.15, 0.30, 0.95),
+    position_limits=((-0.30, -0.30, 0.75), (0.15, 0.30, 1.00)),
     overrides={"grasp": ((-0.30, -0.30, 0.80), (0.15, 0.30, 0.85))},
 )
 
@@ -67,6 +72,7 @@ class PegInsertion(CustomSceneTask):
         "uniform": {"reach": 1.0, "grasp": 1.0, "align": 1.0, "insert": 1.0},
     }
     plan = ("grasp", "reach", "push")
+    task_entropy_final = 0.375  # MAPLE's train.py, peg_ins: one_hot_factor 0.375
 
     def object_state(self, env: Any, obs: dict[str, np.ndarray]) -> np.ndarray:
         """Peg position and quaternion, tip relative to the gripper, hole position, cos, t, d."""
@@ -91,16 +97,10 @@ class PegInsertion(CustomSceneTask):
         """reach the tip, grasp it, align the peg with the hole, insert it."""
         cos, t, d = self.insertion(env)
         held = holds(env, "peg", geoms=[env.peg_tip_geom])
-        weights = ALIGN_WEIGHTS
-        align = (
-            weights["cos"] * closeness(1.0 - cos, 10.0)
-            + weights["d"] * closeness(d, 10.0)
-            + weights["t"] * closeness(abs(t), 10.0)
-        ) / sum(weights.values())
         return {
             "reach": closeness(float(np.linalg.norm(gripper_pos(env) - self.tip_pos(env))), 10.0),
             "grasp": float(held),
-            "align": float(held) * align,
+            "align": float(held) * align_score(cos, t, d),
             "insert": float(self.success(env)),
         }
 
@@ -180,6 +180,15 @@ class PegInsertion(CustomSceneTask):
         grip_from_centre = rotation @ (gripper - self.centre(env))
         centre = env.hole_pos + standoff * HOLE_OUT
         return yaw, centre + grip_from_centre
+
+
+def align_score(cos: float, t: float, d: float) -> float:
+    """The original's coupled alignment score in [0, 1]: distance and depth pay only when aligned."""
+    cos_term = closeness(1.0 - cos, ALIGN_SCALES["cos"])
+    d_term = closeness(d, ALIGN_SCALES["d"]) * cos_term
+    t_term = closeness(abs(t), ALIGN_SCALES["t"]) * cos_term * d_term
+    w = ALIGN_WEIGHTS
+    return (w["cos"] * cos_term + w["d"] * d_term + w["t"] * t_term) / sum(w.values())
 
 
 def wrap(angle: float) -> float:

@@ -1,0 +1,101 @@
+"""Peg Insertion, Wipe and Door against the original code (the robosuite fork MAPLE used, train.py)."""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+import maple_rl
+from maple_rl.sim.tasks.peg_insertion import align_score
+from maple_rl.training.config import apply_overrides, load_preset
+from maple_rl.training.trainer import build_agent
+
+COLLISION_ONLY = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)  # mj_ray: geom group 0 (collision geoms)
+
+
+@pytest.fixture(scope="module")
+def peg_env():
+    env = maple_rl.make("peg_insertion")
+    env.reset(seed=0)
+    yield env
+    env.close()
+
+
+def _place_peg(env, centre: np.ndarray, yaw: float) -> None:
+    """Put the peg's body-box centre at `centre` with its axis turned by `yaw` about world z."""
+    sim_env = env.sim_env
+    axis = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+    quat = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
+    peg = next(obj for obj in sim_env.objects if obj.name == "peg")
+    root = centre - 0.025 * axis  # the root body sits 2.5 cm behind the body box's centre
+    sim_env.sim.data.set_joint_qpos(peg.joints[0], np.concatenate([root, quat]))
+    sim_env.sim.forward()
+
+
+def _ray(env, start, direction) -> float:
+    """Distance along `direction` to the first collision geom from `start` (-1: none)."""
+    sim = env.sim_env.sim
+    geom = np.array([-1], dtype=np.int32)
+    return mujoco.mj_ray(
+        sim.model._model,
+        sim.data._data,
+        np.asarray(start, float),
+        np.asarray(direction, float),
+        COLLISION_ONLY,
+        1,
+        -1,
+        geom,
+    )
+
+
+def test_peg_align_pays_the_depth_term_only_on_the_axis(peg_env):
+    """Tip at the hole's depth, 0.2 m off the axis, pointing sideways: about 0.16 of the maximum."""
+    env = peg_env
+    _place_peg(env, env.sim_env.hole_pos + [0.0, 0.0, 0.20], yaw=0.0)
+    cos, t, d = env.task.insertion(env.sim_env)
+    assert (cos, t, d) == pytest.approx((0.0, 0.0, 0.20), abs=1e-6)
+    held = {"reach": 1.0, "grasp": 1.0, "align": align_score(cos, t, d), "insert": 0.0}
+    assert env.task.reward(held, env.multipliers) == pytest.approx(0.16, abs=0.005)
+    # On the axis and pointing in, the same depth pays (nearly) everything the align stage can.
+    _place_peg(env, env.sim_env.hole_pos, yaw=-np.pi / 2)
+    assert align_score(*env.task.insertion(env.sim_env)) == pytest.approx(1.0)
+
+
+def test_peg_hole_is_a_through_hole_at_the_original_height(peg_env):
+    env = peg_env
+    hole = env.sim_env.hole_pos
+    assert hole[2] == pytest.approx(0.90)
+    _place_peg(env, hole + [0.0, 0.6, 0.3], yaw=0.0)  # the peg out of the way
+    # Along the axis from the robot side the ray leaves the block at its back: no back wall.
+    assert _ray(env, hole + [0.0, 0.30, 0.0], [0.0, -1.0, 0.0]) == -1
+    # From above, the roof's top is 10 cm above the hole's centre (block top at z 1.00).
+    assert _ray(env, hole + [0.0, 0.0, 0.5], [0.0, 0.0, -1.0]) == pytest.approx(0.40)
+    model = env.sim_env.sim.model
+    for name in ("peg_body", "peg_tip"):
+        geom = model.geom_name2id(name)
+        np.testing.assert_allclose(model.geom_friction[geom], (0.95, 0.3, 0.2))
+        assert model.geom_condim[geom] == 4
+
+
+def test_peg_controller_goals_stay_below_one_metre(peg_env):
+    env = peg_env
+    env.reset(seed=0)
+    up = np.zeros(env.param_dim, dtype=np.float32)
+    up[2] = 1.0
+    heights = [env.step((env.primitive_names.index("atomic"), up))[0][2] for _ in range(4)]
+    assert max(heights) <= 1.005
+
+
+@pytest.mark.parametrize(("preset", "scale"), [("maple", 0.375), ("thesis", 0.5)])
+def test_peg_task_entropy_target_after_the_switch(preset, scale):
+    cfg = apply_overrides(load_preset(preset), {"env.task": "peg_insertion", "sac.hidden_size": "8"})
+    agent = build_agent(cfg, obs_dim=27, num_primitives=5, param_dim=7, device="cpu")
+    agent.set_epoch(cfg.sac.entropy_switch_epoch + 1)
+    assert agent.target_entropy_s == pytest.approx(scale * math.log(5))
+    lift = apply_overrides(load_preset(preset), {"env.task": "lift", "sac.hidden_size": "8"})
+    lift_agent = build_agent(lift, obs_dim=21, num_primitives=5, param_dim=7, device="cpu")
+    lift_agent.set_epoch(cfg.sac.entropy_switch_epoch + 1)
+    assert lift_agent.target_entropy_s == pytest.approx(0.5 * math.log(5))
