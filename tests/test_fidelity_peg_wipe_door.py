@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import maple_rl
+from maple_rl.sim.tasks.base import PlanStep
 from maple_rl.sim.tasks.peg_insertion import align_score
 from maple_rl.training.config import apply_overrides, load_preset
 from maple_rl.training.trainer import build_agent
@@ -99,3 +100,89 @@ def test_peg_task_entropy_target_after_the_switch(preset, scale):
     lift_agent = build_agent(lift, obs_dim=21, num_primitives=5, param_dim=7, device="cpu")
     lift_agent.set_epoch(cfg.sac.entropy_switch_epoch + 1)
     assert lift_agent.target_entropy_s == pytest.approx(0.5 * math.log(5))
+
+
+@pytest.fixture(scope="module")
+def wipe_env():
+    env = maple_rl.make("wipe")
+    yield env
+    env.close()
+
+
+def test_wipe_parameters_are_position_only_with_six_slots(wipe_env):
+    env = wipe_env
+    env.reset(seed=0)
+    assert env.action_space[1].shape == (6,)
+    index, params = env.encode(
+        PlanStep("push", pos=np.array([0.05, 0.0, 0.82]), delta=np.array([0.1, 0.0, 0.0]))
+    )
+    assert params.shape == (6,) and params[3] == pytest.approx(0.4)  # dx 0.1 m of 0.25 m per unit
+    with pytest.raises(ValueError, match="6 entries"):
+        env.step((index, np.zeros(7)))
+
+
+def test_wipe_positions_refer_to_the_pad_centre(wipe_env):
+    """A reach to z 0.85 leaves the pad's centre there and its wiping face 1.5 cm lower."""
+    env = wipe_env
+    env.reset(seed=0)
+    target = np.array([0.05, 0.0, 0.85])
+    obs, *_ = env.step(env.encode(PlanStep("reach", pos=target)))
+    sim_env = env.sim_env
+    corners = sim_env.robots[0].gripper["right"].important_geoms["corners"]
+    face = np.mean([sim_env.sim.data.geom_xpos[sim_env.sim.model.geom_name2id(c)] for c in corners], axis=0)
+    np.testing.assert_allclose(obs[:3], target, atol=0.02)
+    assert face[2] == pytest.approx(obs[2] - 0.015, abs=0.003)
+
+
+def test_wipe_force_penalty_reads_the_primitives_largest_force(wipe_env):
+    """A push that presses the pad into the table is charged for its peak force, not its last one."""
+    env = wipe_env
+    env.reset(seed=0)
+    sim_env = env.sim_env
+    forces: list[float] = []
+    env.control_step_hooks.append(
+        lambda: forces.append(float(np.linalg.norm(sim_env.robots[0].ee_force["right"])))
+    )
+    try:
+        start = np.array([0.0, -0.05, 0.80])
+        _, _, _, _, info = env.step(env.encode(PlanStep("push", pos=start, delta=np.array([0.0, 0.1, 0.0]))))
+        assert max(forces) > 60.0 and forces[-1] < max(forces)
+        assert sim_env.force_max == pytest.approx(max(forces))
+        assert info["stage_rewards"]["force"] == pytest.approx(max(forces) / 100.0)
+        forces.clear()
+        _, _, _, _, info = env.step(env.encode(PlanStep("reach", pos=np.array([0.05, 0.0, 0.95]))))
+        assert sim_env.force_max == pytest.approx(max(forces)) and info["stage_rewards"]["force"] == 0.0
+    finally:
+        env.control_step_hooks.clear()
+
+
+def test_wipe_marks_markers_while_robosuites_gate_would_stop_it(wipe_env):
+    """robosuite 1.5 wipes nothing while a joint is near its limit; the fork, and maple-rl, do."""
+    env = wipe_env
+    env.reset(seed=1)  # the first stroke of this scene runs a joint within 0.1 rad of its limit
+    sim_env = env.sim_env
+    gated: list[int] = []
+    before = [0]
+
+    def count() -> None:
+        if sim_env.robots[0].check_q_limits() or sim_env.check_contact(sim_env.robots[0].robot_model):
+            gated.append(len(sim_env.wiped_markers) - before[0])
+        before[0] = len(sim_env.wiped_markers)
+
+    env.control_step_hooks.append(count)
+    try:
+        env.step(env.encode(env.task.plan_step(sim_env, 0)))
+    finally:
+        env.control_step_hooks.clear()
+    assert sum(gated) > 0
+
+
+def test_door_clamps_every_goal_to_the_original_box():
+    env = maple_rl.make("door")
+    env.reset(seed=0)
+    atomic = env.primitive_names.index("atomic")
+    forward_down = np.zeros(env.param_dim, dtype=np.float32)
+    forward_down[[0, 2]] = (1.0, -1.0)
+    positions = np.array([env.step((atomic, forward_down))[0][:3] for _ in range(5)])
+    env.close()
+    assert positions[:, 0].max() <= 0.055 and positions[:, 2].min() >= 0.895

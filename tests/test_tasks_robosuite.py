@@ -95,7 +95,7 @@ def test_staged_rewards_increase_along_the_stages(task_env):
         reached = {"reach": 0.9, "rotate": 0.0, "open": 0}
         chain = [reached, {**reached, "rotate": 0.5}, {**reached, "rotate": 1.0}, {**reached, "open": 1}]
     elif task.name == "wipe":
-        near = {"wiped": 0.0, "reach": 0.8, "contact": 0, "done": 0, "force": 0.0}
+        near = {"wiped": 0.0, "reach": 0.8, "contact": 0, "done": 0, "force": 0.0, "press": 0.0}
         touching = {**near, "contact": 1}
         chain = [
             near,

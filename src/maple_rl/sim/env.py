@@ -74,7 +74,9 @@ class PrimitiveEnv(gym.Env):
         self.camera = camera
         self.image_size = image_size
         self.render_mode = "rgb_array" if render else None
-        self.param_dim = PARAM_DIM
+        self._slots = list(task.param_slots or range(PARAM_DIM))
+        self.param_dim = len(self._slots)
+        self._eef_offset = np.asarray(task.eef_offset, dtype=float)
 
         suite = import_robosuite()
         env_name, clutter_options = cluttered(task.robosuite_env, self.clutter, task.workspace)
@@ -108,7 +110,10 @@ class PrimitiveEnv(gym.Env):
         obs_dim = self._observation().shape[0]
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
         self.action_space = gym.spaces.Tuple(
-            (gym.spaces.Discrete(len(self.primitives)), gym.spaces.Box(-1.0, 1.0, (PARAM_DIM,), np.float32))
+            (
+                gym.spaces.Discrete(len(self.primitives)),
+                gym.spaces.Box(-1.0, 1.0, (self.param_dim,), np.float32),
+            )
         )
         self._steps = 0
         self._decisions = 0
@@ -131,13 +136,16 @@ class PrimitiveEnv(gym.Env):
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
         """Execute one primitive to completion."""
-        index, params = self._parse_action(action)
+        index, compact = self._parse_action(action)
+        params = np.zeros(PARAM_DIM)
+        params[self._slots] = compact
         if not self.task.controls_yaw:
             params[YAW] = 0.0  # position-only control (the original's OSC_POSITION): yaw stays at reset
         primitive = self.primitives[index]
         budget = self.horizon - self._steps if self.horizon_unit == "steps" else primitive.max_steps
         state = self._state = self.robot_state()
         primitive.reset(params, state)
+        self.task.start_primitive(self.sim_env)
         keypoints = self.task.keypoints(self.sim_env).get(primitive.name)
         score, aff_success = affordance_score(
             primitive.affordance_point(),
@@ -187,7 +195,7 @@ class PrimitiveEnv(gym.Env):
         """The end effector's position and yaw and the gripper's finger positions, from the simulator."""
         data = self.sim_env.sim.data
         return RobotState(
-            eef_pos=np.array(data.site_xpos[self._eef_site]),
+            eef_pos=np.array(data.site_xpos[self._eef_site]) + self._eef_offset,
             eef_yaw=yaw_of(np.array(data.site_xmat[self._eef_site]).reshape(3, 3)),
             gripper_qpos=np.array(data.qpos[self._gripper_qpos]),
         )
@@ -209,7 +217,7 @@ class PrimitiveEnv(gym.Env):
             from maple_rl.sim.primitives.push import DELTA_SCALE
 
             params[PUSH_DELTA] = np.clip(np.asarray(step.delta) / DELTA_SCALE, -1.0, 1.0)
-        return self.primitive_names.index(name), params
+        return self.primitive_names.index(name), params[self._slots]
 
     def _apply(self, command: Command) -> RobotState:
         if command.gripper and self._gripper.dof:
@@ -217,7 +225,8 @@ class PrimitiveEnv(gym.Env):
             # (the original's) did so on every physics substep, so open/close took effect at once.
             self._gripper.current_action = command.gripper * np.array([-1.0, 1.0])
         # The state after the previous control step (or the primitive's start) is still current.
-        command = Command(command.pos, limited_yaw(command.yaw, self._state.eef_yaw), command.gripper)
+        goal = command.pos - self._eef_offset  # the grip site's goal
+        command = Command(goal, limited_yaw(command.yaw, self._state.eef_yaw), command.gripper)
         if self._fast is None:
             # A gripper without actuators (Wipe's WipingGripper) takes no gripper entry.
             self._obs, _, _, _ = self.sim_env.step(command.to_osc_action()[: self.sim_env.action_dim])
@@ -231,6 +240,7 @@ class PrimitiveEnv(gym.Env):
     def _observation(self) -> np.ndarray:
         # A gripper without joints (Wipe's WipingGripper) has no qpos/qvel observables.
         robot = [np.asarray(self._obs[key]) for key in ROBOT_KEYS if key in self._obs]
+        robot[0] = robot[0] + self._eef_offset  # robot0_eef_pos, at the task's reference point
         return np.concatenate(robot + [self.task.object_state(self.sim_env, self._obs)]).astype(np.float32)
 
     def _parse_action(self, action: Any) -> tuple[int, np.ndarray]:
@@ -247,8 +257,8 @@ class PrimitiveEnv(gym.Env):
                 f"{', '.join(f'{i}={n}' for i, n in enumerate(self.primitive_names))}"
             )
         params = np.asarray(params, dtype=np.float64).reshape(-1)
-        if params.shape != (PARAM_DIM,):
-            raise ValueError(f"parameter vector must have {PARAM_DIM} entries, got {params.shape[0]}")
+        if params.shape != (self.param_dim,):
+            raise ValueError(f"parameter vector must have {self.param_dim} entries, got {params.shape[0]}")
         if not np.all(np.isfinite(params)):
             raise ValueError(f"action parameters contain NaN or inf: {params.tolist()}")
         return index, np.clip(params, -1.0, 1.0)

@@ -13,6 +13,9 @@ and reads its own slots, as the original code does:
 
 (reach goes via the safe height, reach_osc straight to the target; Door uses reach_osc.)
 
+A task may fill only some slots (`Task.param_slots`): Wipe, position-only without gripper joints as
+in the original (OSC_POSITION, WipingGripper), has P = 6: slots 0-2 and the push displacement 4-6.
+
 Positions map linearly into the task's workspace bounds (per primitive where a task overrides
 them); yaw maps linearly onto [-pi/2, pi/2] about the reset (gripper-down) orientation.
 """

@@ -63,9 +63,19 @@ class Task(ABC):
     # The original's task-policy entropy scale after the high-entropy phase (MAPLE's train.py
     # `one_hot_factor`); the maple preset's target is this times ln K.
     task_entropy_final: ClassVar[float] = 0.5
+    # Which slots of the full parameter layout (primitives/base.py) the action's parameter vector
+    # fills, in order; None: all PARAM_DIM of them.
+    param_slots: ClassVar[tuple[int, ...] | None] = None
+    # World offset from robosuite's grip site to the point that every position of the task (primitive
+    # targets, keypoints, controller limits, observed eef position) refers to.
+    eef_offset: ClassVar[tuple[float, float, float]] = (0.0, 0.0, 0.0)
 
     def configure_scene(self, env: Any) -> None:
         """Adjust the robosuite env once after it is built (e.g. placement ranges); none by default."""
+        return None
+
+    def start_primitive(self, env: Any) -> None:
+        """Called as each primitive starts, before its first control step; nothing by default."""
         return None
 
     def threshold(self, primitive: str) -> np.ndarray:

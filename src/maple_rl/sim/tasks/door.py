@@ -29,13 +29,10 @@ HINGE_STEP = 0.15  # rad of door arc per reach_osc step (larger pulls slip off t
 GRASP_OFFSET = np.array([0.0, 0.02, 0.0])
 MAX_PLAN_STEPS = 20
 
-# MAPLE's Door bounds for every primitive, safe height 1.15.
-DOOR_WORKSPACE = Workspace(
-    low=(-0.25, -0.25, 0.90),
-    high=(0.05, 0.05, 1.20),
-    lift_height=1.15,
-    position_limits=((-0.30, -0.30, 0.75), (0.15, 0.30, 1.20)),
-)
+# MAPLE's Door bounds for every primitive, safe height 1.15; the controller clamps every goal,
+# atomic ones included, to the same box (MAPLE's train.py, door).
+DOOR_BOX = ((-0.25, -0.25, 0.90), (0.05, 0.05, 1.20))
+DOOR_WORKSPACE = Workspace(low=DOOR_BOX[0], high=DOOR_BOX[1], lift_height=1.15, position_limits=DOOR_BOX)
 
 
 class Door(Task):

@@ -1,13 +1,16 @@
 """Wipe: wipe all the dirt markers off the table (spec section 3; robosuite's Wipe, MAPLE's changes).
 
 MAPLE's changes: 150 markers, table at (0.05, 0, 0.8), no early termination, the condensed object
-state plus the wiper's contact flag, and its own reward. robosuite marks markers wiped inside its
-`reward()` (called from `_post_action` after every control step); both simulation paths call it
-after every control step, so the markers are wiped on the fast path too.
+state plus the wiper's contact flag, and its own reward. The scene (`scenes/wipe_scene.py`) marks
+markers wiped the fork's way inside robosuite's `reward()`, which both simulation paths call after
+every control step. Control is position-only with P = 6 (the original's OSC_POSITION with the
+WipingGripper), and every position refers to the pad's centre, the fork's grip site: robosuite
+1.5's sits 1.5 cm lower, on the wiping face (`grippers/wiping_gripper.xml` of both).
 """
 
 from __future__ import annotations
 
+import importlib
 from typing import Any
 
 import numpy as np
@@ -17,10 +20,15 @@ from maple_rl.sim.tasks.base import PlanStep, Task
 
 NUM_MARKERS = 150
 TABLE_OFFSET = (0.05, 0.0, 0.8)
-FORCE_LIMIT = 60.0  # N: above it MAPLE subtracts 0.01 per N
-FORCE_SCALE = 100.0  # N: the force stage is F / 100 above the limit (at most 1, i.e. 100 N)
-STROKE_HEIGHT = 0.80  # eef z of the scripted strokes (the table top; the wiper presses a little)
-STROKE_PRESS = -0.3  # push dz parameter of a stroke (x 0.05 m): press into the table while sweeping
+PAD_CENTRE = (0.0, 0.0, 0.015)  # the fork's grip site (pad centre) from robosuite 1.5's (its face)
+REACH_HEIGHT = 0.01  # the fork's reach term counts height above table + 0.01
+FORCE_LIMIT = 60.0  # N: above it the fork subtracts 0.01 per N of the primitive's largest force
+FORCE_SCALE = 100.0  # N: the force stage is F / 100 above the limit
+PRESS_MIN = 0.5  # N: between this and the limit (with contacts) the fork adds 0.001 per N
+PRESS_SCALE = 1000.0
+# Pad-centre z of the scripted strokes, the push's lowest start: the face 1.5 cm into the table top,
+# which presses it enough to wipe (pressing deeper stalls strokes on the table's friction).
+STROKE_HEIGHT = 0.80
 STROKE_LENGTH = 0.15  # m: markers this close to a stroke's first marker set its direction and end
 STROKE_BACKUP = 0.02  # m a stroke starts before its first marker
 STROKE_REACH = 0.03  # m a stroke sweeps beyond its last marker
@@ -56,20 +64,38 @@ class Wipe(Task):
     """All 150 markers must be wiped by the wiper pressed on the table."""
 
     name = "wipe"
-    robosuite_env = "Wipe"
+    robosuite_env = "MapleWipe"
     primitives = ("atomic", "reach", "push")
+    controls_yaw = False  # MAPLE drives Wipe with OSC_POSITION
+    param_slots = (0, 1, 2, 4, 5, 6)  # x, y, z (atomic: dx, dy, dz) and the push displacement
+    eef_offset = PAD_CENTRE
     horizon = 300
     workspace = WIPE_WORKSPACE
     thresholds = {name: (0.15, 0.25, 0.03) for name in ("reach", "grasp", "push", "align")}
-    # MAPLE: wiped/150 + 0.05 reach + 0.05 contact, or 1.5 when all are wiped; minus 0.01 per N above
-    # 60 N. robosuite's weights relative to its 50 per marker: distance 5 -> 0.1, contact 0.01 ->
-    # 0.0002, completion 25.5 -> 0.51 on top of all markers.
+    # MAPLE: wiped/150 + 0.05 reach + 0.05 contact, or 1.5 when all are wiped; minus 0.01 per N of
+    # the primitive's largest force above 60 N, else plus 0.001 per N while pressing. robosuite's
+    # weights relative to its 50 per marker: distance 5 -> 0.1, contact 0.01 -> 0.0002, completion
+    # 25.5 -> 0.51 on top of all markers (its force terms are kept at MAPLE's).
     multipliers = {
-        "maple": {"wiped": 1.0, "reach": 0.05, "contact": 0.05, "done": 1.5, "force": 1.0},
-        "robosuite": {"wiped": 1.0, "reach": 0.1, "contact": 0.0002, "done": 1.51, "force": 1.0},
-        "uniform": {"wiped": 1.0, "reach": 1.0, "contact": 1.0, "done": 1.0, "force": 1.0},
+        "maple": {"wiped": 1.0, "reach": 0.05, "contact": 0.05, "done": 1.5, "force": 1.0, "press": 1.0},
+        "robosuite": {
+            "wiped": 1.0,
+            "reach": 0.1,
+            "contact": 0.0002,
+            "done": 1.51,
+            "force": 1.0,
+            "press": 1.0,
+        },
+        "uniform": {"wiped": 1.0, "reach": 1.0, "contact": 1.0, "done": 1.0, "force": 1.0, "press": 1.0},
     }
     plan = ("push",)
+
+    def __init__(self) -> None:
+        importlib.import_module("maple_rl.sim.scenes.wipe_scene")  # registers MapleWipe
+
+    def start_primitive(self, env: Any) -> None:
+        """The force penalty reads the largest force of each primitive (the fork's `_reset_skill`)."""
+        env.reset_force_max()
 
     @property
     def robosuite_kwargs(self) -> dict[str, Any]:  # type: ignore[override]
@@ -86,24 +112,28 @@ class Wipe(Task):
         return {"grasp": [], "reach": [centroid], "push": [centroid]}
 
     def stage_rewards(self, env: Any) -> dict[str, float]:
-        """wiped fraction; reach 1 - tanh(5 (xy outside the dirt's circle + height above the table));
-        contact (wiper force over robosuite's 1 N); done; force F / 100 above 60 N (at most 1)."""
+        """wiped fraction; reach 1 - tanh(5 (xy outside the dirt's circle + pad height above the
+        table + 0.01)); contact (wiper force over robosuite's 1 N); done. With F the largest force of
+        the last primitive: force F / 100 above 60 N (not capped, so it can exceed 1); press F / 1000
+        between 0.5 and 60 N while there are contacts."""
         radius, centroid, _ = env._get_wipe_information()
-        eef = env._get_eef_xpos("right")
-        xy_out = max(float(np.linalg.norm(eef[:2] - centroid[:2])) - radius, 0.0)
-        z_above = max(float(eef[2] - env.table_offset[2]), 0.0)
-        force = float(np.linalg.norm(env.robots[0].ee_force["right"]))
+        pad = self.pad_centre(env)
+        xy_out = max(float(np.linalg.norm(pad[:2] - centroid[:2])) - radius, 0.0)
+        z_above = max(float(pad[2] - env.table_offset[2] - REACH_HEIGHT), 0.0)
+        force = env.force_max
+        pressing = PRESS_MIN < force <= FORCE_LIMIT and env.sim.data.ncon > 1
         return {
             "wiped": len(env.wiped_markers) / env.num_markers,
             "reach": 1.0 - float(np.tanh(5.0 * (xy_out + z_above))),
             "contact": float(env._has_gripper_contact),
             "done": float(self.success(env)),
-            "force": min(force / FORCE_SCALE, 1.0) if force > FORCE_LIMIT else 0.0,
+            "force": force / FORCE_SCALE if force > FORCE_LIMIT else 0.0,
+            "press": force / PRESS_SCALE if pressing else 0.0,
         }
 
     def reward(self, stages: dict[str, float], multipliers: dict[str, float]) -> float:
         """The completion reward once all is wiped, else wiped + reach + contact; minus the force
-        penalty (normalised by the largest reward possible)."""
+        penalty, plus the pressing bonus (normalised by the largest reward possible)."""
         m = multipliers
         best = max(m["done"], m["wiped"] + m["reach"] + m["contact"])
         if stages["done"]:
@@ -112,7 +142,7 @@ class Wipe(Task):
             value = (
                 m["wiped"] * stages["wiped"] + m["reach"] * stages["reach"] + m["contact"] * stages["contact"]
             )
-        return (value - m["force"] * stages["force"]) / best
+        return (value - m["force"] * stages["force"] + m["press"] * stages["press"]) / best
 
     def success(self, env: Any) -> bool:
         """All markers are wiped."""
@@ -129,7 +159,7 @@ class Wipe(Task):
         if self.success(env) or step >= MAX_PLAN_STEPS:
             return None
         remaining = self._remaining(env)
-        eef = env._get_eef_xpos("right")
+        eef = self.pad_centre(env)
         start = remaining[np.argmin(np.linalg.norm(remaining[:, :2] - eef[:2], axis=1))]
         reachable = np.linalg.norm(remaining[:, :2] - start[:2], axis=1) <= STROKE_LENGTH
         end = remaining[reachable][np.argmax(np.linalg.norm(remaining[reachable][:, :2] - start[:2], axis=1))]
@@ -137,8 +167,13 @@ class Wipe(Task):
         length = float(np.linalg.norm(direction))
         unit = direction / length if length > 1e-6 else np.array([1.0, 0.0])
         begin = np.array([*(start[:2] - STROKE_BACKUP * unit), STROKE_HEIGHT])
-        delta = np.array([*((length + STROKE_BACKUP + STROKE_REACH) * unit), STROKE_PRESS * 0.05])
+        delta = np.array([*((length + STROKE_BACKUP + STROKE_REACH) * unit), 0.0])
         return PlanStep("push", pos=begin, delta=delta)
+
+    @staticmethod
+    def pad_centre(env: Any) -> np.ndarray:
+        """World position of the pad's centre (the fork's grip site)."""
+        return env._get_eef_xpos("right") + np.asarray(PAD_CENTRE)
 
     @staticmethod
     def _remaining(env: Any) -> np.ndarray:
