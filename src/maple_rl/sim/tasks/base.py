@@ -99,7 +99,7 @@ class Task(ABC):
 
     @abstractmethod
     def stage_rewards(self, env: Any) -> dict[str, float]:
-        """Unweighted stage rewards, each in [0, 1], in the order of the stages."""
+        """Unweighted stage rewards, each in [0, 1] (Wipe's uncapped force penalty excepted), in order."""
 
     @abstractmethod
     def reward(self, stages: dict[str, float], multipliers: dict[str, float]) -> float:

@@ -21,7 +21,7 @@ UNLATCHED_ANGLE = 1.25  # rad of handle: the latch tip clears the frame (measure
 AJAR_ANGLE = 0.05  # rad of hinge past which the latch tip is off the frame (the handle may spring back)
 PULL_ANGLE = 0.4  # rad of hinge the scripted plan aims at (the hinge stops at 0.4)
 LATCH_STEP = 0.4  # rad of handle arc per reach_osc step of the scripted plan (at most)
-MIN_LATCH_STEP = 0.15  # rad (at least)
+MIN_LATCH_STEP = 0.25  # rad (at least: a shorter arc is within reach_osc's 2 cm of the lagging gripper)
 LATCH_MARGIN = 0.15  # rad the plan aims beyond UNLATCHED_ANGLE
 HINGE_STEP = 0.15  # rad of door arc per reach_osc step (larger pulls slip off the handle)
 # The Panda hand is about 20 cm long along its finger axis (world y here): grasping the handle 2 cm
@@ -98,7 +98,7 @@ class Door(Task):
         lifted = -env.sim.data.qpos[env.handle_qpos_addr]
         hinge = env.sim.data.qpos[env.hinge_qpos_addr]
         if lifted < UNLATCHED_ANGLE and hinge < AJAR_ANGLE:
-            # At least MIN_LATCH_STEP: near the bounds' top a shorter goal is "reached" without turning.
+            # At least MIN_LATCH_STEP: a shorter goal is "reached" (2 cm) without turning the lever.
             turn = np.clip(UNLATCHED_ANGLE + LATCH_MARGIN - lifted, MIN_LATCH_STEP, LATCH_STEP)
             return PlanStep("reach_osc", pos=self._rotated(env, eef, env.door.joints[1], -turn))
         turn = min(HINGE_STEP, PULL_ANGLE - hinge)
