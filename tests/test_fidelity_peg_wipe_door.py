@@ -132,6 +132,8 @@ def test_wipe_positions_refer_to_the_pad_centre(wipe_env):
     face = np.mean([sim_env.sim.data.geom_xpos[sim_env.sim.model.geom_name2id(c)] for c in corners], axis=0)
     np.testing.assert_allclose(obs[:3], target, atol=0.02)
     assert face[2] == pytest.approx(obs[2] - 0.015, abs=0.003)
+    _, centroid, _ = sim_env._get_wipe_information()
+    np.testing.assert_allclose(obs[-3:], centroid - obs[:3], atol=1e-5)  # pad centre to the dirt
 
 
 def test_wipe_force_penalty_reads_the_primitives_largest_force(wipe_env):

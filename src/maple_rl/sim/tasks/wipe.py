@@ -103,8 +103,12 @@ class Wipe(Task):
         return {"task_config": wipe_config()}
 
     def object_state(self, env: Any, obs: dict[str, np.ndarray]) -> np.ndarray:
-        """The wiper's contact flag, then [fraction wiped, radius, centroid 3, gripper to centroid 3]."""
-        return np.concatenate([np.atleast_1d(obs["robot0_contact"]).astype(float), obs["object-state"]])
+        """The wiper's contact flag, then [fraction wiped, radius, centroid 3, pad centre to centroid 3]
+        (robosuite's last 3 measured from its grip site; 0 once all is wiped, as in both)."""
+        state = np.array(obs["object-state"], dtype=float)
+        if len(env.wiped_markers) < env.num_markers:
+            state[-3:] -= np.asarray(PAD_CENTRE)
+        return np.concatenate([np.atleast_1d(obs["robot0_contact"]).astype(float), state])
 
     def keypoints(self, env: Any) -> dict[str, list[np.ndarray] | None]:
         """Reach and push at the centroid of the remaining dirt; grasping is never afforded."""
