@@ -16,12 +16,13 @@ Success: d < 0.05, |t| <= 0.05, cos > 0.95.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
 
-from maple_rl.sim.primitives import Workspace
-from maple_rl.sim.tasks.base import DEFAULT_THRESHOLDS, PlanStep
+from maple_rl.sim.primitives.atomic import POS_SCALE, YAW_SCALE
+from maple_rl.sim.tasks.base import DEFAULT_THRESHOLDS, DEFAULT_WORKSPACE, PlanStep
 from maple_rl.sim.tasks.custom_scene import (
     CustomSceneTask,
     closeness,
@@ -41,21 +42,21 @@ SUCCESS_D, SUCCESS_T, SUCCESS_COS = 0.05, 0.05, 0.95
 ALIGN_WEIGHTS = {"cos": 1.0, "d": 1.0, "t": 5.0}
 ALIGN_SCALES = {"cos": 1.5, "d": 15.0, "t": 7.5}  # tanh scales (the fork's 3.0 on (1 - cos) / 2 for cos)
 # The plan: turn the peg at a safe distance, line it up with its front 4 cm before the opening
-# (centre 0.195 m out of the hole's centre), then sweep it in until its centre is 1 cm short.
+# (centre 0.195 m out of the hole's centre), then insert it with atomic steps until its centre is
+# 1 cm short of the hole's.
 TURN_STANDOFF = 0.30
 ENTRY_STANDOFF = 0.195
 INSERTED_T = 0.01
 SAFE_Z = 0.95
+MAX_ATOMIC_STEPS = 8
 YAW_MARGIN = 0.02  # keep goals just inside the +-pi/2 yaw range (the ends fold onto each other)
 
-# Reach and align aim up to the hole's height; push sweeps at it (base z range up to 0.95). The
+# MAPLE's base bounds, grasp and push z in [0.80, 0.85] (below the hole's axis, z 0.90); the
 # controller's z limit is the original's 1.00 (MAPLE's train.py, peg_ins).
-PEG_WORKSPACE = Workspace(
-    low=(-0.30, -0.30, 0.80),
-    high=(0.15, 0.30, 0.95),
-    position_limits=((-0.30, -0.30, 0.75), (0.15, 0.30, 1.00)),
-    overrides={"grasp": ((-0.30, -0.30, 0.80), (0.15, 0.30, 0.85))},
+PEG_WORKSPACE = dataclasses.replace(
+    DEFAULT_WORKSPACE, position_limits=((-0.30, -0.30, 0.75), (0.15, 0.30, 1.00))
 )
+PUSH_TOP = PEG_WORKSPACE.bounds("push")[1][2]
 
 
 class PegInsertion(CustomSceneTask):
@@ -71,7 +72,7 @@ class PegInsertion(CustomSceneTask):
         "maple": {"reach": 0.1, "grasp": 0.15, "align": 0.85, "insert": 1.0},
         "uniform": {"reach": 1.0, "grasp": 1.0, "align": 1.0, "insert": 1.0},
     }
-    plan = ("grasp", "reach", "push")
+    plan = ("grasp", "reach", "push", "atomic")
     task_entropy_final = 0.375  # MAPLE's train.py, peg_ins: one_hot_factor 0.375
 
     def object_state(self, env: Any, obs: dict[str, np.ndarray]) -> np.ndarray:
@@ -147,10 +148,13 @@ class PegInsertion(CustomSceneTask):
 
     # -- scripted plan -------------------------------------------------------------------------
     def plan_step(self, env: Any, step: int) -> PlanStep | None:
-        """Grasp the tip, reach up in front of the hole, push the peg in (turning it on the way).
+        """Grasp the tip, reach up in front of the hole, line the peg up with a push, insert it with
+        atomic steps.
 
-        The push's approach turns the peg at the safe height, lowers it onto the hole's axis and
-        sweeps it in. The plan uses no `align`, so it runs with and without it in the set.
+        The push's approach turns the peg at the safe height and lowers it in front of the hole to
+        the push's highest start (z 0.85); its displacement lifts it onto the hole's axis. Atomic
+        steps then move it in (the push's bounds cannot start at the hole's height, as in the
+        original). The plan uses no `align`, so it runs with and without it in the set.
         """
         if step == 0:
             yaw = fold_yaw(object_yaw(env, "peg"), np.pi)  # fingers across the peg
@@ -159,8 +163,13 @@ class PegInsertion(CustomSceneTask):
             return PlanStep("reach", pos=np.append(env.hole_pos[:2] + [0.0, TURN_STANDOFF], SAFE_Z))
         if step == 2:
             yaw, entry = self.entry_pose(env, ENTRY_STANDOFF)
-            _, inserted = self.entry_pose(env, INSERTED_T)
-            return PlanStep("push", pos=entry, yaw=yaw, delta=inserted - entry)
+            start = np.append(entry[:2], min(entry[2], PUSH_TOP))
+            return PlanStep("push", pos=start, yaw=yaw, delta=entry - start)
+        if step < 3 + MAX_ATOMIC_STEPS and not self.success(env):
+            yaw, inserted = self.entry_pose(env, INSERTED_T)
+            move = np.clip((inserted - gripper_pos(env)) / POS_SCALE, -1.0, 1.0)
+            turn = np.clip(wrap(yaw - gripper_yaw(env)) / YAW_SCALE, -1.0, 1.0)
+            return PlanStep("atomic", delta=np.append(move, turn), gripper=1.0)
         return None
 
     def entry_pose(self, env: Any, standoff: float) -> tuple[float, np.ndarray]:
