@@ -179,6 +179,17 @@ def test_wipe_marks_markers_while_robosuites_gate_would_stop_it(wipe_env):
     assert sum(gated) > 0
 
 
+def test_wipe_clamps_every_goal_to_the_original_box(wipe_env):
+    env = wipe_env
+    env.reset(seed=0)
+    forward_up = np.zeros(env.param_dim, dtype=np.float32)
+    forward_up[[0, 2]] = (1.0, 1.0)
+    positions = np.array([env.step((0, forward_up))[0][:3] for _ in range(12)])  # atomic
+    # The pad starts at z 1.095; pushed up and forward, it ends at the box's corner (x 0.20, z 1.00).
+    np.testing.assert_allclose(positions[-1, [0, 2]], (0.20, 1.00), atol=0.01)
+    assert positions[:, 0].max() <= 0.205
+
+
 def test_door_clamps_every_goal_to_the_original_box():
     env = maple_rl.make("door")
     env.reset(seed=0)

@@ -34,10 +34,12 @@ STROKE_BACKUP = 0.02  # m a stroke starts before its first marker
 STROKE_REACH = 0.03  # m a stroke sweeps beyond its last marker
 MAX_PLAN_STEPS = 40
 
+# MAPLE's Wipe bounds; the controller clamps every goal to the base box (MAPLE's train.py, wipe).
+WIPE_BOX = ((-0.10, -0.30, 0.75), (0.20, 0.30, 1.00))
 WIPE_WORKSPACE = Workspace(
-    low=(-0.10, -0.30, 0.75),
-    high=(0.20, 0.30, 1.00),
-    position_limits=((-0.30, -0.30, 0.75), (0.25, 0.30, 1.15)),
+    low=WIPE_BOX[0],
+    high=WIPE_BOX[1],
+    position_limits=WIPE_BOX,
     overrides={
         "grasp": ((-0.10, -0.30, 0.80), (0.20, 0.30, 0.85)),
         "push": ((-0.10, -0.30, 0.80), (0.20, 0.30, 0.85)),
