@@ -31,6 +31,7 @@ from tqdm import tqdm
 
 import maple_rl
 from maple_rl.learner import HybridSAC, ReplayBuffer
+from maple_rl.learner.precision import cpu_info
 from maple_rl.learner.threads import resolve_threads, set_threads, update_is_thread_invariant
 from maple_rl.sim.tasks import TASKS, Task
 from maple_rl.training.async_collector import PipelinedExploration
@@ -124,6 +125,7 @@ class Trainer:
         self.replay = ReplayBuffer(cfg.replay_size, obs_dim, self.env.param_dim, seed=cfg.seed)
         self.journal = _ReplayJournal(self.replay)
         self.collector = Collector(self.env, self.agent, self.rng, self.prior, cfg.prior)
+        self._check_budgets()
         self.pipeline = PipelinedExploration(cfg, self.prior, obs_dim) if cfg.async_collection else None
         self.threads_while_collecting = self._threads_while_collecting()
         self.counters = {"env_steps": 0, "primitives": 0, "updates": 0, "wall_time_s": 0.0}
@@ -227,6 +229,17 @@ class Trainer:
             list((expl_episodes or eval_episodes)[0].stage_success) if expl_episodes or eval_episodes else []
         )
         return row, stage_names
+
+    def _check_budgets(self) -> None:
+        """A budget that cannot hold one whole episode would collect nothing (no episode is cut short)."""
+        episode = self.collector.episode_limit(self.cfg.budget_unit)
+        for name in ("warmup_steps", "expl_steps_per_epoch", "eval_steps"):
+            budget = getattr(self.cfg, name)
+            if 0 < budget < episode:
+                raise ValueError(
+                    f"{name} {budget} is shorter than one episode (env.horizon {self.cfg.env.horizon} "
+                    f"{self.cfg.env.horizon_unit}): no episode would run; give 0 or at least {episode}"
+                )
 
     def _threads_while_collecting(self) -> int:
         """The learner's threads while the collector process explores (pipelined mode on the CPU).
@@ -404,7 +417,11 @@ def _new_run_dir(out: Path, cfg: TrainConfig) -> Path:
 
 
 def _write_config(run_dir: Path, cfg: TrainConfig) -> None:
-    data = {**dataclasses.asdict(cfg), "maple_rl_version": maple_rl.__version__}
+    data = {
+        **dataclasses.asdict(cfg),
+        "maple_rl_version": maple_rl.__version__,
+        "platform": {**cpu_info(), "torch_threads": resolve_threads(cfg.torch_threads)},
+    }
     (run_dir / "config.json").write_text(json.dumps(data, indent=2))
 
 
