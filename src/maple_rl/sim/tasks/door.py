@@ -21,7 +21,7 @@ UNLATCHED_ANGLE = 1.25  # rad of handle: the latch tip clears the frame (measure
 AJAR_ANGLE = 0.05  # rad of hinge past which the latch tip is off the frame (the handle may spring back)
 PULL_ANGLE = 0.4  # rad of hinge the scripted plan aims at (the hinge stops at 0.4)
 LATCH_STEP = 0.4  # rad of handle arc per reach_osc step of the scripted plan (at most)
-MIN_LATCH_STEP = 0.15  # rad (at least)
+MIN_LATCH_STEP = 0.25  # rad (at least: a shorter arc is within reach_osc's 2 cm of the lagging gripper)
 LATCH_MARGIN = 0.15  # rad the plan aims beyond UNLATCHED_ANGLE
 HINGE_STEP = 0.15  # rad of door arc per reach_osc step (larger pulls slip off the handle)
 # The Panda hand is about 20 cm long along its finger axis (world y here): grasping the handle 2 cm
@@ -29,13 +29,10 @@ HINGE_STEP = 0.15  # rad of door arc per reach_osc step (larger pulls slip off t
 GRASP_OFFSET = np.array([0.0, 0.02, 0.0])
 MAX_PLAN_STEPS = 20
 
-# MAPLE's Door bounds for every primitive, safe height 1.15.
-DOOR_WORKSPACE = Workspace(
-    low=(-0.25, -0.25, 0.90),
-    high=(0.05, 0.05, 1.20),
-    lift_height=1.15,
-    position_limits=((-0.30, -0.30, 0.75), (0.15, 0.30, 1.20)),
-)
+# MAPLE's Door bounds for every primitive, safe height 1.15; the controller clamps every goal,
+# atomic ones included, to the same box (MAPLE's train.py, door).
+DOOR_BOX = ((-0.25, -0.25, 0.90), (0.05, 0.05, 1.20))
+DOOR_WORKSPACE = Workspace(low=DOOR_BOX[0], high=DOOR_BOX[1], lift_height=1.15, position_limits=DOOR_BOX)
 
 
 class Door(Task):
@@ -101,7 +98,7 @@ class Door(Task):
         lifted = -env.sim.data.qpos[env.handle_qpos_addr]
         hinge = env.sim.data.qpos[env.hinge_qpos_addr]
         if lifted < UNLATCHED_ANGLE and hinge < AJAR_ANGLE:
-            # At least MIN_LATCH_STEP: near the bounds' top a shorter goal is "reached" without turning.
+            # At least MIN_LATCH_STEP: a shorter goal is "reached" (2 cm) without turning the lever.
             turn = np.clip(UNLATCHED_ANGLE + LATCH_MARGIN - lifted, MIN_LATCH_STEP, LATCH_STEP)
             return PlanStep("reach_osc", pos=self._rotated(env, eef, env.door.joints[1], -turn))
         turn = min(HINGE_STEP, PULL_ANGLE - hinge)

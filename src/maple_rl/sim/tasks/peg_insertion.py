@@ -7,19 +7,22 @@ axis (0: centred in the hole; the hole is 16 cm deep, the body 15 cm long), d = 
 from the hole axis, cos = a . (0, -1, 0) (1: pointing straight into the hole).
 Observation (object state, 16): peg position (3) and quaternion (xyzw, 4), tip minus gripper
 position (3), hole position (3), cos, t, d.
-Stage rewards: reach = 1 - tanh(10 d(gripper, tip)); grasp = tip held; align = tip held and
-(1 (1 - tanh(10 (1 - cos))) + 1 (1 - tanh(10 d)) + 5 (1 - tanh(10 |t|))) / 7; insert = success.
+Stage rewards: reach = 1 - tanh(10 d(gripper, tip)); grasp = tip held; align = tip held and the
+original's coupled score (the robosuite fork's `peg_in_hole.py`): c = 1 - tanh(1.5 (1 - cos)),
+dd = (1 - tanh(15 d)) c, tt = (1 - tanh(7.5 |t|)) c dd, align = (c + dd + 5 tt) / 7, so the depth
+term pays only on the hole's axis, pointing into it; insert = success.
 Success: d < 0.05, |t| <= 0.05, cos > 0.95.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
 
-from maple_rl.sim.primitives import Workspace
-from maple_rl.sim.tasks.base import DEFAULT_THRESHOLDS, PlanStep
+from maple_rl.sim.primitives.atomic import POS_SCALE, YAW_SCALE
+from maple_rl.sim.tasks.base import DEFAULT_THRESHOLDS, DEFAULT_WORKSPACE, PlanStep
 from maple_rl.sim.tasks.custom_scene import (
     CustomSceneTask,
     closeness,
@@ -37,20 +40,23 @@ ROOT_TO_TIP = -0.075
 REACH_OFFSET = np.array([0.0, 0.30, 0.0])  # reach keypoint in front of the hole (spec)
 SUCCESS_D, SUCCESS_T, SUCCESS_COS = 0.05, 0.05, 0.95
 ALIGN_WEIGHTS = {"cos": 1.0, "d": 1.0, "t": 5.0}
+ALIGN_SCALES = {"cos": 1.5, "d": 15.0, "t": 7.5}  # tanh scales (the fork's 3.0 on (1 - cos) / 2 for cos)
 # The plan: turn the peg at a safe distance, line it up with its front 4 cm before the opening
-# (centre 0.195 m out of the hole's centre), then sweep it in until its centre is 1 cm short.
+# (centre 0.195 m out of the hole's centre), then insert it with atomic steps until its centre is
+# 1 cm short of the hole's.
 TURN_STANDOFF = 0.30
 ENTRY_STANDOFF = 0.195
 INSERTED_T = 0.01
 SAFE_Z = 0.95
+MAX_ATOMIC_STEPS = 8
 YAW_MARGIN = 0.02  # keep goals just inside the +-pi/2 yaw range (the ends fold onto each other)
 
-# Reach and align aim up to the hole's height; push sweeps at it (base z range up to 0.95).
-PEG_WORKSPACE = Workspace(
-    low=(-0.30, -0.30, 0.80),
-    high=(0.15, 0.30, 0.95),
-    overrides={"grasp": ((-0.30, -0.30, 0.80), (0.15, 0.30, 0.85))},
+# MAPLE's base bounds, grasp and push z in [0.80, 0.85] (below the hole's axis, z 0.90); the
+# controller's z limit is the original's 1.00 (MAPLE's train.py, peg_ins).
+PEG_WORKSPACE = dataclasses.replace(
+    DEFAULT_WORKSPACE, position_limits=((-0.30, -0.30, 0.75), (0.15, 0.30, 1.00))
 )
+PUSH_TOP = PEG_WORKSPACE.bounds("push")[1][2]
 
 
 class PegInsertion(CustomSceneTask):
@@ -66,7 +72,8 @@ class PegInsertion(CustomSceneTask):
         "maple": {"reach": 0.1, "grasp": 0.15, "align": 0.85, "insert": 1.0},
         "uniform": {"reach": 1.0, "grasp": 1.0, "align": 1.0, "insert": 1.0},
     }
-    plan = ("grasp", "reach", "push")
+    plan = ("grasp", "reach", "push", "atomic")
+    task_entropy_final = 0.375  # MAPLE's train.py, peg_ins: one_hot_factor 0.375
 
     def object_state(self, env: Any, obs: dict[str, np.ndarray]) -> np.ndarray:
         """Peg position and quaternion, tip relative to the gripper, hole position, cos, t, d."""
@@ -91,16 +98,10 @@ class PegInsertion(CustomSceneTask):
         """reach the tip, grasp it, align the peg with the hole, insert it."""
         cos, t, d = self.insertion(env)
         held = holds(env, "peg", geoms=[env.peg_tip_geom])
-        weights = ALIGN_WEIGHTS
-        align = (
-            weights["cos"] * closeness(1.0 - cos, 10.0)
-            + weights["d"] * closeness(d, 10.0)
-            + weights["t"] * closeness(abs(t), 10.0)
-        ) / sum(weights.values())
         return {
             "reach": closeness(float(np.linalg.norm(gripper_pos(env) - self.tip_pos(env))), 10.0),
             "grasp": float(held),
-            "align": float(held) * align,
+            "align": float(held) * align_score(cos, t, d),
             "insert": float(self.success(env)),
         }
 
@@ -147,10 +148,13 @@ class PegInsertion(CustomSceneTask):
 
     # -- scripted plan -------------------------------------------------------------------------
     def plan_step(self, env: Any, step: int) -> PlanStep | None:
-        """Grasp the tip, reach up in front of the hole, push the peg in (turning it on the way).
+        """Grasp the tip, reach up in front of the hole, line the peg up with a push, insert it with
+        atomic steps.
 
-        The push's approach turns the peg at the safe height, lowers it onto the hole's axis and
-        sweeps it in. The plan uses no `align`, so it runs with and without it in the set.
+        The push's approach turns the peg at the safe height and lowers it in front of the hole to
+        the push's highest start (z 0.85); its displacement lifts it onto the hole's axis. Atomic
+        steps then move it in (the push's bounds cannot start at the hole's height, as in the
+        original). The plan uses no `align`, so it runs with and without it in the set.
         """
         if step == 0:
             yaw = fold_yaw(object_yaw(env, "peg"), np.pi)  # fingers across the peg
@@ -159,8 +163,13 @@ class PegInsertion(CustomSceneTask):
             return PlanStep("reach", pos=np.append(env.hole_pos[:2] + [0.0, TURN_STANDOFF], SAFE_Z))
         if step == 2:
             yaw, entry = self.entry_pose(env, ENTRY_STANDOFF)
-            _, inserted = self.entry_pose(env, INSERTED_T)
-            return PlanStep("push", pos=entry, yaw=yaw, delta=inserted - entry)
+            start = np.append(entry[:2], min(entry[2], PUSH_TOP))
+            return PlanStep("push", pos=start, yaw=yaw, delta=entry - start)
+        if step < 3 + MAX_ATOMIC_STEPS and not self.success(env):
+            yaw, inserted = self.entry_pose(env, INSERTED_T)
+            move = np.clip((inserted - gripper_pos(env)) / POS_SCALE, -1.0, 1.0)
+            turn = np.clip(wrap(yaw - gripper_yaw(env)) / YAW_SCALE, -1.0, 1.0)
+            return PlanStep("atomic", delta=np.append(move, turn), gripper=1.0)
         return None
 
     def entry_pose(self, env: Any, standoff: float) -> tuple[float, np.ndarray]:
@@ -180,6 +189,15 @@ class PegInsertion(CustomSceneTask):
         grip_from_centre = rotation @ (gripper - self.centre(env))
         centre = env.hole_pos + standoff * HOLE_OUT
         return yaw, centre + grip_from_centre
+
+
+def align_score(cos: float, t: float, d: float) -> float:
+    """The original's coupled alignment score in [0, 1]: distance and depth pay only when aligned."""
+    cos_term = closeness(1.0 - cos, ALIGN_SCALES["cos"])
+    d_term = closeness(d, ALIGN_SCALES["d"]) * cos_term
+    t_term = closeness(abs(t), ALIGN_SCALES["t"]) * cos_term * d_term
+    w = ALIGN_WEIGHTS
+    return (w["cos"] * cos_term + w["d"] * d_term + w["t"] * t_term) / sum(w.values())
 
 
 def wrap(angle: float) -> float:
