@@ -348,7 +348,7 @@ def test_constant_rows_ride_along_without_changing_outputs_or_gradients():
 
 def test_frozen_critic_minimum_and_its_x_gradient_match_autograd(monkeypatch):
     monkeypatch.setattr(networks, "CHUNK_ROWS", 3)  # 7 rows: chunks of 3, 3 and 1
-    torch.manual_seed(0)
+    torch.manual_seed(1)
     critic = StackedMLP(2, 5, 1, 8, 2, 0.5, torch.float64).double()
     for param in critic.parameters():
         param.data.normal_()

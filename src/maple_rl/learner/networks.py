@@ -170,7 +170,9 @@ class StackedMLP(nn.Module):
             # rlkit's fanin_init reads size[0] of an (out, in) weight, so hidden bounds are 1/sqrt(out).
             bound = last_init if layer == num_layers else 1.0 / math.sqrt(d_out)
             weight = torch.empty(num_members, d_in, d_out).uniform_(-bound, bound)
-            bias = torch.zeros(num_members, 1, d_out)  # every bias starts at 0 (rlkit's Mlp)
+            bias = torch.zeros(num_members, 1, d_out)
+            if layer == num_layers:  # hidden biases start at 0, the output layer's like its weights
+                bias.uniform_(-bound, bound)
             self.weights.append(nn.Parameter(weight))
             self.biases.append(nn.Parameter(bias))
 
