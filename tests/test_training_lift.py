@@ -36,7 +36,8 @@ def test_lift_smoke_run_checkpoints_resumes_and_evaluates(tmp_path):
     rows = read_rows(run_dir)
     assert [r["epoch"] for r in rows] == ["0", "1"] and rows[0] == first_row
     assert {"eval/stage/grasp", "eval/stage/lift", "expl/usage/grasp", "expl/usage/release"} <= set(rows[0])
-    assert int(rows[1]["env_steps"]) >= int(rows[0]["env_steps"]) + 40  # counters continue
+    # counters continue: one more 40-step episode, less the steps of a primitive the horizon cut (< 20)
+    assert int(rows[1]["env_steps"]) > int(rows[0]["env_steps"]) + 20
     assert int(rows[1]["replay/size"]) > int(rows[0]["replay/size"])  # the replay was restored, then grew
     assert load_checkpoint(run_dir / "checkpoints" / "latest.pt")["epoch"] == 1
     uninterrupted = train(apply_overrides(cfg, {"epochs": "2"}), out=tmp_path / "uninterrupted")
