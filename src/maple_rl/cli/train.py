@@ -14,7 +14,8 @@ eval_every, eval_steps, replay_size, checkpoint_every, torch_threads, device, sa
 env.* (task, primitives, horizon, horizon_unit, reward_scale, affordance_penalty, affordance_formula,
 reward_multipliers, clutter, sim_path), sac.* (hidden_size, num_layers, lr, gamma, tau, batch_size,
 entropy_switch_epoch, task_entropy_initial, task_entropy_final, param_entropy_initial,
-param_entropy_final, precision, compile), prior.* (sequence, file, gestures, alpha_o, shaping, as_input).
+param_entropy_final, precision, compile), prior.* (sequence, file, gestures, alpha_o, shaping,
+shaping_on, as_input).
 Presets and their values: docs/presets.md. Ctrl-C saves the last completed epoch; continue it with
 --resume RUN_DIR (optionally with a larger --epochs).
 """
