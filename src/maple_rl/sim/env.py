@@ -11,6 +11,7 @@ import numpy as np
 from maple_rl.sim.affordance import FORMULAS, affordance_score
 from maple_rl.sim.controller import CONTROL_FREQ, Command, limited_yaw, yaw_of, yaw_osc_config
 from maple_rl.sim.fast_path import FastPath
+from maple_rl.sim.gripper import GripperRamp, stiffen_fingers
 from maple_rl.sim.primitives import PARAM_DIM, RobotState, primitive_class
 from maple_rl.sim.primitives.base import GRIPPER, POS, PUSH_DELTA, YAW, yaw_to_unit
 from maple_rl.sim.robosuite_setup import import_robosuite
@@ -56,6 +57,7 @@ class PrimitiveEnv(gym.Env):
         render: bool = False,
         camera: str = "frontview",
         image_size: int = 256,
+        render_mode: str | None = None,
     ) -> None:
         self.task = task
         self.primitive_names = list(primitives or task.primitives)
@@ -72,9 +74,14 @@ class PrimitiveEnv(gym.Env):
         self.reward_maximum = task.reward_maximum(reward_multipliers)  # in units of reward_scale
         self.clutter = _choice("clutter level", clutter, CLUTTER_LEVELS)
         self.sim_path = _choice("sim path", sim_path, SIM_PATHS)
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"unknown render_mode {render_mode!r}; valid: None, 'rgb_array'")
+        if int(image_size) < 1:
+            raise ValueError(f"image_size must be a positive number of pixels, got {image_size}")
         self.camera = camera
-        self.image_size = image_size
-        self.render_mode = "rgb_array" if render else None
+        self.image_size = int(image_size)
+        # `render=True` is the older spelling of render_mode="rgb_array".
+        self.render_mode = "rgb_array" if render else render_mode
         self.param_dim = PARAM_DIM
 
         suite = import_robosuite()
@@ -84,7 +91,7 @@ class PrimitiveEnv(gym.Env):
             robots="Panda",
             controller_configs=yaw_osc_config(),
             has_renderer=False,
-            has_offscreen_renderer=render,
+            has_offscreen_renderer=self.render_mode is not None,
             use_camera_obs=False,
             control_freq=CONTROL_FREQ,
             horizon=10**9,
@@ -100,12 +107,20 @@ class PrimitiveEnv(gym.Env):
             **task.robosuite_kwargs,
         )
         task.configure_scene(self.sim_env)
+        if self.render_mode is not None and camera not in self.sim_env.sim.model.camera_names:
+            raise ValueError(
+                f"unknown camera {camera!r}; valid: {', '.join(self.sim_env.sim.model.camera_names)}"
+            )
         self._robot = self.sim_env.robots[0]
         self._eef_site = self._robot.eef_site_id["right"]
-        self._gripper = self._robot.gripper["right"]
         self._gripper_qpos = list(self._robot._ref_gripper_joint_pos_indexes["right"])
-        self._fast = FastPath(self.sim_env) if self.sim_path == "fast" else None
-        self._obs = self.sim_env.reset()
+        # The original's gripper command ramps on every substep (a gripper without actuators, Wipe's
+        # WipingGripper, has none).
+        gripper_name = self._robot.get_gripper_name("right")
+        gripper_actuators = len(self._robot._ref_actuators_indexes_dict.get(gripper_name, []))
+        self._gripper_ramp = GripperRamp(gripper_actuators) if gripper_actuators else None
+        self._fast = FastPath(self.sim_env, self._gripper_ramp) if self.sim_path == "fast" else None
+        self._obs = self._reset_sim()
         obs_dim = self._observation().shape[0]
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)
         self.action_space = gym.spaces.Tuple(
@@ -114,9 +129,10 @@ class PrimitiveEnv(gym.Env):
         self._steps = 0
         self._decisions = 0
         # Called after every control step (e.g. to record video frames); `current_primitive` says
-        # which primitive is executing.
+        # which primitive is executing, `last_command` what that step commanded (yaw rate-limited).
         self.control_step_hooks: list[Callable[[], None]] = []
         self.current_primitive: str | None = None
+        self.last_command: Command | None = None
 
     # -- gymnasium API -------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
@@ -125,7 +141,7 @@ class PrimitiveEnv(gym.Env):
         if seed is not None:
             # robosuite's samplers share the env's Generator; reseed it in place.
             self.sim_env.rng.bit_generator.state = np.random.default_rng(seed).bit_generator.state
-        self._obs = self.sim_env.reset()
+        self._obs = self._reset_sim()
         self._steps = 0
         self._decisions = 0
         return self._observation(), {"success": self.task.success(self.sim_env)}
@@ -172,7 +188,7 @@ class PrimitiveEnv(gym.Env):
         return self._observation(), float(reward), False, used >= self.horizon, info
 
     def render(self) -> np.ndarray | None:
-        """An RGB frame from the offscreen camera (needs `render=True`)."""
+        """An RGB frame (image_size square, uint8) from `camera`; None unless render_mode="rgb_array"."""
         if self.render_mode is None:
             return None
         return self.sim_env.sim.render(
@@ -212,11 +228,22 @@ class PrimitiveEnv(gym.Env):
             params[PUSH_DELTA] = np.clip(np.asarray(step.delta) / DELTA_SCALE, -1.0, 1.0)
         return self.primitive_names.index(name), params
 
+    def _reset_sim(self) -> dict:
+        obs = self.sim_env.reset()
+        if self._gripper_ramp is not None:
+            # robosuite rebuilds its controllers on reset; the command restarts half open, as robosuite's.
+            self._gripper_ramp.reset()
+            self._gripper_ramp.install(self.sim_env)
+            stiffen_fingers(self.sim_env)  # the fingers' servo as stiff as the fork's
+        return obs
+
+    def command_gripper(self, gripper: float) -> None:
+        """Ramp the gripper toward open (< 0) or closed (> 0), or hold it (0), from the next substep on."""
+        if self._gripper_ramp is not None:
+            self._gripper_ramp.command(gripper)
+
     def _apply(self, command: Command) -> RobotState:
-        if command.gripper and self._gripper.dof:
-            # robosuite 1.5 moves the Panda gripper's command by 0.2 per control step; robosuite 1.1
-            # (the original's) did so on every physics substep, so open/close took effect at once.
-            self._gripper.current_action = command.gripper * np.array([-1.0, 1.0])
+        self.command_gripper(command.gripper)
         # The state after the previous control step (or the primitive's start) is still current.
         command = Command(command.pos, limited_yaw(command.yaw, self._state.eef_yaw), command.gripper)
         if self._fast is None:
@@ -224,6 +251,7 @@ class PrimitiveEnv(gym.Env):
             self._obs, _, _, _ = self.sim_env.step(command.to_osc_action()[: self.sim_env.action_dim])
         else:
             self._fast.step(command)
+        self.last_command = command
         for hook in self.control_step_hooks:
             hook()
         self._state = self.robot_state()
