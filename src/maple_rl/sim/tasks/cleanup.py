@@ -38,6 +38,7 @@ PUSH_CONTACT = 0.045  # jello centre ahead of the gripper when pushed (about its
 PUSH_REPEAT_DISTANCE = 0.05  # the plan pushes again when the jello stopped farther than this
 MAX_PUSHES = 6  # the horizon (150 steps) usually ends the episode first
 MAX_PUSH_STEP = 0.24  # m per axis, inside the push primitive's 0.25 m range
+FIRST_PUSH_AIM = np.array([0.0, 0.05])  # the first push aims past the grey centre, away from the bin
 
 
 class Cleanup(CustomSceneTask):
@@ -132,12 +133,14 @@ class Cleanup(CustomSceneTask):
 
         The release point lies 4 cm off the bin keypoint towards the table (still afforded): over
         the bin's centre, next to the base, the wrist drifts while the gripper opens.
-        The first push approaches the jello itself: its absolute yaw turns the wrist back from the
-        spam grasp's yaw on the way (a reach keeps the turned wrist, which then runs into joint 6's
-        limit on the way out from the bin). The jello slides sideways off the narrow closed fingers,
-        so reach-and-push pairs (the reach, not afforded by MAPLE's keypoints, pays the affordance
-        penalty but saves the push's 20 steps for the sweep) re-aim at its new position while it is
-        more than 5 cm from the grey area's centre.
+        The first push aims 5 cm past the grey centre, away from the bin: a push cut short by its
+        20 steps then leaves the jello where the next push can start behind it (a start near the
+        bin puts the hand on its wall). It approaches the jello itself: its absolute yaw turns the
+        wrist back from the spam grasp's yaw on the way (a reach keeps the turned wrist, which then
+        runs into joint 6's limit on the way out from the bin). The jello slides sideways off the
+        narrow closed fingers, so reach-and-push pairs (the reach, not afforded by MAPLE's keypoints,
+        pays the affordance penalty but saves the push's 20 steps for the sweep) re-aim at its new
+        position while it is more than 5 cm from the grey area's centre.
         """
         if step == 0:
             yaw = fold_yaw(object_yaw(env, "spam"), np.pi)  # fingers across the spam's thin side
@@ -147,17 +150,17 @@ class Cleanup(CustomSceneTask):
         if step == 2:
             return PlanStep("release")
         if step == 3:
-            return self.push_jello(env)
+            return self.push_jello(env, FIRST_PUSH_AIM)
         pair = (step - 4) // 2
         if pair < MAX_PUSHES - 1 and self.push_distance(env) > PUSH_REPEAT_DISTANCE:
             push = self.push_jello(env)
             return PlanStep("reach", pos=push.pos, yaw=push.yaw) if step % 2 == 0 else push
         return None
 
-    def push_jello(self, env: Any) -> PlanStep:
-        """A push from behind the jello through its centre towards the grey area's centre."""
+    def push_jello(self, env: Any, aim: np.ndarray | None = None) -> PlanStep:
+        """A push from behind the jello through its centre towards the grey area's centre (+ aim)."""
         jello = object_pos(env, "jello")
-        gap = env.push_target[:2] - jello[:2]
+        gap = env.push_target[:2] + (0.0 if aim is None else aim) - jello[:2]
         direction = gap / max(np.linalg.norm(gap), 1e-9)
         start = np.append(jello[:2] - PUSH_BACKOFF * direction, env.table_offset[2] + PUSH_HEIGHT)
         travel = gap + (PUSH_BACKOFF - PUSH_CONTACT) * direction
