@@ -62,10 +62,11 @@ def test_collector_process_is_pinned_reports_errors_and_is_reaped_on_exceptions(
     torch.set_num_threads(2)
     with pytest.raises(KeyError, match="interrupted"), AsyncCollector(cfg, None, obs_dim) as collector:
         pid = collector.process.pid
-        collector.submit(12, "primitives", collection_request(agent, rng))
+        # A budget of one horizon in primitives holds exactly one whole episode.
+        collector.submit(env.horizon, "primitives", collection_request(agent, rng))
         episodes, transitions = collector.result()
         assert not collector.busy()
-        assert sum(len(e.primitives) for e in episodes) == 12 == len(transitions)
+        assert len(episodes) == 1 and 0 < len(episodes[0].primitives) == len(transitions) <= env.horizon
         obs, k, x, reward, next_obs, terminal = transitions[0]
         assert obs.shape == (obs_dim,) and x.shape == (env.param_dim,) and 0 <= k < len(env.primitive_names)
         if cpus is not None:  # learner on the first allowed CPU, collector on the second
@@ -79,7 +80,7 @@ def test_collector_process_is_pinned_reports_errors_and_is_reaped_on_exceptions(
         # An error in the collector process arrives as one RuntimeError with its traceback.
         broken = collection_request(agent, rng)
         broken["policy"]["task_policy"] = {}
-        collector.submit(12, "primitives", broken)
+        collector.submit(env.horizon, "primitives", broken)
         with pytest.raises(RuntimeError, match="collector process failed"):
             collector.result()
         collector.submit(10_000, "primitives", collection_request(agent, rng))
