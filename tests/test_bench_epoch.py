@@ -18,7 +18,8 @@ def test_epoch_measurement_times_the_three_phases_of_a_real_epoch():
     assert result["epoch_s"] == pytest.approx(phases + result["eval_s"] / result["eval_every"], abs=0.01)
     assert result["eval_every"] == 10  # the maple preset's
     assert min(result["explore_s"], result["train_s"], result["eval_s"]) > 0
-    assert result["updates"] == 10 and 0 < result["replay_size"] <= 50  # 20 warm-up + 30 exploration steps
+    # The scaled budgets (20 warm-up, 30 exploration steps) are raised to one whole 150-step episode each.
+    assert result["updates"] == 10 and 0 < result["replay_size"] <= 300
     assert result["peak_rss_full_1e6_replay_mb"] >= result["peak_rss_mb"] > 100
     assert result["threads"] == min(2, len(os.sched_getaffinity(0)))  # the training default, "auto"
     assert result["allocator"] in ("system", "tcmalloc")

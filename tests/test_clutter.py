@@ -13,7 +13,7 @@ from maple_rl.sim.scenes.clutter import clutter_in_workspace
 from maple_rl.sim.scenes.ycb_objects import YCB_ITEMS
 from maple_rl.sim.scripted import solve
 
-LIFT_CUBE_RANGE = 0.03  # robosuite Lift samples the cube within +-3 cm of the table centre
+LIFT_CUBE_RANGE = 0.03  # robosuite Lift samples the cube within +-3 cm of the table's centre
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +63,7 @@ def test_high_clutter_four_objects_on_the_table_touching_nothing(high_env):
         assert all(table_top < z < table_top + 0.05 for z in heights)
         # The task's own object keeps its start region.
         cube = sim_env.sim.data.body_xpos[sim_env.cube_body_id]
-        assert np.all(np.abs(cube[:2]) <= LIFT_CUBE_RANGE + 1e-6)
+        assert np.all(np.abs(cube[:2] - sim_env.table_offset[:2]) <= LIFT_CUBE_RANGE + 1e-6)
 
 
 def test_objects_have_the_ycb_masses(high_env):

@@ -55,10 +55,15 @@ def test_make_vec_batches_the_tuple_action_seeds_sub_envs_apart_and_reports_sub_
         again, _ = envs.reset(seed=7)
         assert np.array_equal(first, again)
         envs.action_space.seed(0)
+        ended = np.zeros(2, bool)
         for _ in range(10):
             obs, reward, terminated, truncated, info = envs.step(envs.action_space.sample())
             assert obs.shape == (2, envs.single_observation_space.shape[0]) and reward.shape == (2,)
-            assert len(info["primitive"]) == 2
+            # A sub-env that ended on the previous step resets on this one (gymnasium's next-step
+            # autoreset) and executes no primitive.
+            if not ended.all():
+                assert np.array_equal(info["_primitive"], ~ended)
+            ended = terminated | truncated
         envs.reset(seed=0)  # no sub-env is due for an autoreset (which would skip its action)
         bad = (np.array([0, 99]), np.zeros((2, param_dim), np.float32))
         with pytest.raises(ValueError, match="primitive index 99 out of range"):

@@ -52,22 +52,23 @@ def run_epoch_bench(args: argparse.Namespace) -> dict:
 
 def measure_epoch(settings: dict, scale: float, pipelined: bool) -> dict:
     """Train warm-up plus the measured epoch in this process; its timings and peak RSS."""
+    preset = load_preset("maple")
+    episode = preset.env.horizon  # a scaled budget still holds one whole episode (the collector's rule)
     overrides = {
         "env.task": settings["task"],
         "device": settings["device"],
         "sac.precision": settings["precision"],
         "seed": settings["seed"],
         "async_collection": pipelined,
-        "warmup_steps": round(WARMUP_STEPS * scale),
-        "expl_steps_per_epoch": round(3_000 * scale),
+        "warmup_steps": max(round(WARMUP_STEPS * scale), episode),
+        "expl_steps_per_epoch": max(round(3_000 * scale), episode),
         "updates_per_epoch": round(1_000 * scale),
-        "eval_steps": round(3_000 * scale),
+        "eval_steps": max(round(3_000 * scale), episode),
         "eval_every": 1,
         "epochs": 3 if pipelined else 1,
         "checkpoint_every": 1_000,
         "save_replay": False,
     }
-    preset = load_preset("maple")
     cfg = apply_overrides(preset, overrides)
     from maple_rl.training.trainer import train  # after the settings are validated: imports the sim
 
