@@ -133,3 +133,20 @@ def test_render_writes_png_of_requested_size(tmp_path, capsys):
     assert image.std() > 10  # a scene, not a blank frame
     assert main(["render", "lift", "--out", str(tmp_path / "scene.jpg")]) == 2
     assert ".png" in capsys.readouterr().err
+
+
+def test_clutter_never_rests_on_clean_ups_bin_walls():
+    # Placed only where one flat surface lies under the whole footprint. Without that rule these seeds
+    # put the plate (origin 8.8 cm up) or the bowl (10.2 cm) on a bin wall's top (7.5 cm), over the bin.
+    env = maple_rl.make("cleanup", clutter="low")
+    try:
+        sim_env = env.sim_env
+        for seed in (1, 2, 4, 10):
+            env.reset(seed=seed)
+            placed = set(clutter_in_workspace(sim_env))
+            for obj, body in zip(sim_env.clutter_objects, sim_env.clutter_body_ids, strict=True):
+                if obj.name in placed:
+                    height = sim_env.sim.data.body_xpos[body][2] - sim_env.table_offset[2]
+                    assert height < 0.05, (seed, obj.name, height)
+    finally:
+        env.close()

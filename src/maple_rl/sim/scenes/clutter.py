@@ -24,6 +24,11 @@ PARKING = np.array([2.5, 0.0])  # floor spot behind the front camera, rows along
 PARKING_SPACING = 0.35
 TRIES_PER_OBJECT = 200
 LAYOUT_TRIES = 50
+# An object is placed only where one flat surface lies under its footprint: the support heights at
+# these directions, this fraction of its radius out from its centre, agree within FLAT_TOLERANCE.
+FOOTPRINT_ANGLES = np.arange(8) * np.pi / 4
+FOOTPRINT_FRACTION = 0.8
+FLAT_TOLERANCE = 0.005  # m
 
 _CLUTTERED_CLASSES: dict[str, type] = {}
 
@@ -123,7 +128,7 @@ def _place_one(env: Any, index: int, rng: np.random.Generator) -> bool:
     for _ in range(TRIES_PER_OBJECT):
         xy = rng.uniform(low + radius, high - radius)
         yaw = rng.uniform(-np.pi, np.pi)
-        support = _support_height(env, xy, env.clutter_body_ids[index])
+        support = _flat_support(env, xy, radius, env.clutter_body_ids[index])
         if support is None:
             continue
         _set_pose(env, index, xy, yaw, support)
@@ -169,6 +174,23 @@ def _support_height(env: Any, xy: np.ndarray, exclude_body: int) -> float | None
     if model.body_weldid[model.geom_bodyid[geom[0]]] != 0:
         return None
     return float(start[2] - distance)
+
+
+def _flat_support(env: Any, xy: np.ndarray, radius: float, exclude_body: int) -> float | None:
+    """The support height under `xy` if the same surface lies under the whole footprint, else None.
+
+    A plate centred on a bin wall finds the wall's top under its centre; its rim then hangs over the
+    bin and catches what is dropped there.
+    """
+    support = _support_height(env, xy, exclude_body)
+    if support is None:
+        return None
+    for angle in FOOTPRINT_ANGLES:
+        edge = xy + FOOTPRINT_FRACTION * radius * np.array([np.cos(angle), np.sin(angle)])
+        other = _support_height(env, edge, exclude_body)
+        if other is None or abs(other - support) > FLAT_TOLERANCE:
+            return None
+    return support
 
 
 def _touches_anything(env: Any, index: int) -> bool:
