@@ -1,5 +1,7 @@
 """Replay buffer: storage, wrap-around, sampling and checkpoint round trip."""
 
+import os
+
 import numpy as np
 import pytest
 import torch
@@ -86,3 +88,21 @@ def test_bad_use_raises_clear_errors():
         ReplayBuffer(4, OBS_DIM, PARAM_DIM).load_state_dict(ReplayBuffer(5, OBS_DIM, PARAM_DIM).state_dict())
     with pytest.raises(ValueError, match="capacity"):
         ReplayBuffer(0, OBS_DIM, PARAM_DIM)
+
+
+def _resident_mb() -> float:
+    with open("/proc/self/statm") as statm:
+        return int(statm.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def test_a_large_buffer_costs_memory_only_as_it_fills():
+    # 1e6 rows of 52 floats are 208 MB; whatever the allocator, none of it is resident before it is written.
+    rows = 100_000  # 20.8 MB of rows
+    obs, x = np.ones((rows, 21), np.float32), np.zeros((rows, 7), np.float32)
+    zeros = np.zeros(rows, np.float32)
+    before = _resident_mb()
+    replay = ReplayBuffer(1_000_000, 21, 7)
+    assert _resident_mb() - before < 10
+    replay.add(obs, zeros, x, zeros, obs, zeros)
+    assert 15 < _resident_mb() - before < 40
+    assert replay.sample(4).obs.sum().item() == 4 * 21

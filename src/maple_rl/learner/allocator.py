@@ -38,3 +38,20 @@ def loaded_allocator() -> str:
             return "tcmalloc" if "tcmalloc" in maps.read() else "system"
     except OSError:
         return "system"
+
+
+def release_free_memory() -> bool:
+    """Hand the allocator's free pages back to the OS; False where neither tcmalloc nor glibc is there.
+
+    Building a robosuite env compiles its MuJoCo model, whose one-off peak (about 200 MB for Lift)
+    stays resident as free heap otherwise: call this after such a peak, not inside the update loop.
+    """
+    try:
+        if loaded_allocator() == "tcmalloc":
+            ctypes.CDLL(None).MallocExtension_ReleaseFreeMemory()
+            return True
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        libc.malloc_trim(0)
+        return True
+    except (OSError, AttributeError):
+        return False

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import mmap
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,10 +36,12 @@ class ReplayBuffer:
             )
         self.capacity, self.obs_dim, self.param_dim = capacity, obs_dim, param_dim
         # One row per transition, the fields side by side (k as float32, exact below 2^24), so a batch is
-        # one gather of adjacent bytes, not six scattered ones. np.zeros maps pages lazily, so a 1e6
-        # buffer costs memory only as it fills.
+        # one gather of adjacent bytes, not six scattered ones. The rows live in an anonymous mapping,
+        # whose zero pages the kernel maps only as they are written, so a 1e6 buffer costs memory only
+        # as it fills (np.zeros does so under glibc, but tcmalloc's calloc writes every page at once).
         widths = {"obs": obs_dim, "k": 1, "x": param_dim, "reward": 1, "next_obs": obs_dim, "terminal": 1}
-        self.rows = np.zeros((capacity, sum(widths.values())), np.float32)
+        width = sum(widths.values())
+        self.rows = np.frombuffer(mmap.mmap(-1, capacity * width * 4), np.float32).reshape(capacity, width)
         self.columns: dict[str, slice | int] = {}  # vector fields a slice of columns, scalars one column
         start = 0
         for name, width in widths.items():

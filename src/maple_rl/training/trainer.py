@@ -31,6 +31,7 @@ from tqdm import tqdm
 
 import maple_rl
 from maple_rl.learner import HybridSAC, ReplayBuffer
+from maple_rl.learner.allocator import release_free_memory
 from maple_rl.learner.precision import cpu_info
 from maple_rl.learner.threads import resolve_threads, set_threads, update_is_thread_invariant
 from maple_rl.sim.tasks import TASKS, Task
@@ -56,7 +57,9 @@ def resolve_device(device: str) -> str:
 
 def build_env(cfg: TrainConfig, **extra: Any) -> gym.Env:
     """The task's primitive environment with the config's env options (plus e.g. render=True)."""
-    return maple_rl.make(cfg.env.task, **cfg.env.options(), **extra)
+    env = maple_rl.make(cfg.env.task, **cfg.env.options(), **extra)
+    release_free_memory()  # the model compile's peak, otherwise kept as free heap for the whole run
+    return env
 
 
 def build_agent(
