@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import maple_rl
+from test_tasks_robosuite import set_body_pos
 
 SEEDS = range(5)
 
@@ -25,16 +26,6 @@ def pnp_env():
     env = maple_rl.make("pick_place")
     yield env
     env.close()
-
-
-def set_body_pos(env, body_id: int, pos) -> None:
-    """Teleport a free body (at rest) and recompute the kinematics."""
-    sim = env.sim_env.sim
-    joint = sim.model.body_jntadr[body_id]
-    addr = sim.model.jnt_qposadr[joint]
-    sim.data.qpos[addr : addr + 3] = pos
-    sim.data.qvel[sim.model.jnt_dofadr[joint] : sim.model.jnt_dofadr[joint] + 6] = 0.0
-    sim.forward()
 
 
 def geom_half_heights(env, body: str) -> list[float]:
