@@ -14,7 +14,9 @@ from maple_rl.sim.env import PrimitiveEnv
 SIZES = {"lift": (3, 5)}
 OTHER_SIZE = (2, 5)
 EEF_TOLERANCE = 1e-3  # m
-OBJECT_TOLERANCE = 2e-3  # m
+# m: the torques agree to 1e-9 (asserted below) and the eef to about 1e-4 m, but a contact amplifies
+# that: on lift one random primitive that grazes the cube leaves it 3 mm apart (the hold check's bound).
+OBJECT_TOLERANCE = 5e-3
 TORQUE_TOLERANCE = 1e-9  # relative to the largest torque
 CANDIDATES = ("lift", "stack", "nut_assembly", "pick_place", "cleanup")
 TASKS = [task for task in CANDIDATES if task in maple_rl.task_names()]

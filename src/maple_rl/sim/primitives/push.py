@@ -34,6 +34,7 @@ class Push(Primitive):
         self.yaw = yaw_from_unit(params[YAW])
         self.approach = Approach(self.workspace, self.start, yaw=self.yaw)
         self.pushing = self.approach.update(state) is Phase.REACHED
+        self.at_end = False
         self.succeeded = False
 
     def command(self, state: RobotState) -> Command:
@@ -42,9 +43,11 @@ class Push(Primitive):
         return Command(target, self.yaw, 1.0)
 
     def observe(self, state: RobotState) -> None:
-        """Switch to pushing at the start point; done within 2 cm of the end point."""
+        """Switch to pushing at the start point; done after a step that started within 2 cm of the end
+        point (as in the original, a step is judged by the state it started from)."""
+        self.succeeded = self.at_end
         if self.pushing:
-            self.succeeded = bool(np.linalg.norm(state.eef_pos - self.end) <= REACH_THRESHOLD)
+            self.at_end = bool(np.linalg.norm(state.eef_pos - self.end) <= REACH_THRESHOLD)
         else:
             self.pushing = self.approach.update(state) is Phase.REACHED
 

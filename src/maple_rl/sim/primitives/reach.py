@@ -20,15 +20,18 @@ class Reach(Primitive):
         self.goal = self.workspace.to_position(self.name, params[POS])
         self.yaw = state.eef_yaw
         self.approach = Approach(self.workspace, self.goal, yaw=None)
-        self.succeeded = self.approach.update(state) is Phase.REACHED
+        self.reached = self.approach.update(state) is Phase.REACHED
+        self.succeeded = False
 
     def command(self, state: RobotState) -> Command:
         """The approach target for the current phase; the gripper is left as it is."""
         return Command(self.approach.target(state), self.yaw, 0.0)
 
     def observe(self, state: RobotState) -> None:
-        """Done when within 2 cm of the target."""
-        self.succeeded = self.approach.update(state) is Phase.REACHED
+        """Done after a step that started within 2 cm of the target: as in the original, a step is
+        judged by the state it started from, so one step more runs after the target is first reached."""
+        self.succeeded = self.reached
+        self.reached = self.approach.update(state) is Phase.REACHED
 
     def affordance_point(self) -> np.ndarray:
         """The reach target."""
