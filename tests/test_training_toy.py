@@ -3,6 +3,8 @@
 import csv
 import time
 
+import pytest
+
 from maple_rl.training import apply_overrides, load_preset, train
 
 # Small networks and a larger learning rate than MAPLE's so the toy is solved in about a minute on one CPU.
@@ -42,3 +44,11 @@ def test_hybrid_sac_solves_toy_point_within_two_cpu_minutes(tmp_path):
     assert int(final["epoch"]) == 28 and int(final["eval/episodes"]) == 50
     assert float(final["eval/success_rate"]) >= 0.9, [row["eval/success_rate"] for row in evaluations]
     assert elapsed < 120
+
+
+def test_bf16_without_bf16_units_is_refused_before_a_run_directory_exists(tmp_path, monkeypatch):
+    monkeypatch.setenv("MAPLE_RL_CPU_BF16", "0")  # the AVX2-only CPU's case, on any CPU
+    cfg = apply_overrides(load_preset("smoke"), {**TOY_CONFIG, "sac.precision": "bf16"})
+    with pytest.raises(ValueError, match="needs bf16 hardware.*use 'auto'"):
+        train(cfg, out=tmp_path / "runs")
+    assert not (tmp_path / "runs").exists()

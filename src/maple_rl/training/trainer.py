@@ -32,7 +32,7 @@ from tqdm import tqdm
 import maple_rl
 from maple_rl.learner import HybridSAC, ReplayBuffer
 from maple_rl.learner.allocator import release_free_memory
-from maple_rl.learner.precision import cpu_info
+from maple_rl.learner.precision import cpu_info, use_bf16
 from maple_rl.learner.threads import resolve_threads, set_threads, update_is_thread_invariant
 from maple_rl.sim.tasks import TASKS, Task
 from maple_rl.training.async_collector import PipelinedExploration
@@ -98,12 +98,15 @@ def train(
         state = load_checkpoint(find_checkpoint(run_dir))
     else:
         cfg = cfg if cfg is not None else load_preset("maple")
-        run_dir = _new_run_dir(Path(out), cfg)
-        state = None
+    # Input errors before anything is written: a refused run leaves no run directory behind.
     if cfg.preset == "thesis_prior" and not cfg.prior.enabled:
         raise ValueError(
             "preset thesis_prior needs prior knowledge: give --prior, --prior-file or --prior-gestures"
         )
+    use_bf16(cfg.sac.precision, torch.device(resolve_device(cfg.device)))  # bf16 without the hardware
+    if resume is None:
+        run_dir = _new_run_dir(Path(out), cfg)
+        state = None
     _write_config(run_dir, cfg)
     Trainer(cfg, run_dir, state).run()
     return run_dir
