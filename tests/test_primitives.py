@@ -80,6 +80,20 @@ def test_release_opens_the_fingers(lift_env):
     assert not info["stage_success"]["grasp"]
 
 
+def test_release_commands_no_motion_so_a_moving_arm_coasts(lift_env):
+    """As the original's zero delta: each step's goal is that step's pose, not where release began."""
+    env = lift_env
+    env.reset(seed=3)
+    up = np.zeros(7)
+    up[2] = 1.0
+    env.step((env.primitive_names.index("atomic"), up))
+    start = env.robot_state().eef_pos.copy()
+    env.step((env.primitive_names.index("release"), np.zeros(7)))
+    goal = env._robot.part_controllers["right"].goal_pos
+    assert env.robot_state().eef_pos[2] - start[2] > 0.004  # still rising: nothing pulls it back
+    assert np.linalg.norm(goal - start) > 0.003
+
+
 def test_atomic_moves_by_the_commanded_delta(lift_env):
     env = lift_env
     env.reset(seed=4)

@@ -9,21 +9,19 @@ from maple_rl.sim.primitives.base import Primitive, RobotState
 
 
 class Release(Primitive):
-    """Hold the pose at reset and open the gripper."""
+    """Open the gripper with a zero motion command: each step's goal is the pose of that step."""
 
     name = "release"
     max_steps = 4
 
     def reset(self, params: np.ndarray, state: RobotState) -> None:
-        """Hold where the gripper is now."""
-        self.pos = state.eef_pos.copy()
-        self.yaw = state.eef_yaw
+        """Start counting steps."""
         self.steps = 0
         self.succeeded = False
 
     def command(self, state: RobotState) -> Command:
-        """Open, in place."""
-        return Command(self.pos, self.yaw, -1.0)
+        """Open, aiming at the current pose (the original's zero delta)."""
+        return Command(state.eef_pos.copy(), state.eef_yaw, -1.0)
 
     def observe(self, state: RobotState) -> None:
         """Complete after exactly `max_steps` steps."""
