@@ -1,4 +1,8 @@
-"""Hybrid SAC: agreement with the fp32 reference, learning, entropy schedule, K = 1, checkpoints, acting."""
+"""Hybrid SAC: agreement with the fp32 reference, learning, entropy schedule, K = 1, checkpoints, acting.
+
+The reference (`learner/reference.py`) steps the losses of `learner/losses.py`, the learner's definition
+(docs/algorithm.md); the agreement tests hold the optimized `HybridSAC` to it.
+"""
 
 import copy
 import io
@@ -114,6 +118,7 @@ def compare_with_reference(precision: str, seed: int) -> tuple[dict[str, float],
 
 
 def test_fp32_losses_and_gradients_match_the_reference():
+    """One update's five losses and each network's gradients equal those of learner/losses.py (fp32)."""
     loss_errors, cosines = compare_with_reference("fp32", seed=0)
     assert max(loss_errors.values()) < 1e-6, loss_errors
     assert min(cosines.values()) > 0.999999, cosines
@@ -121,6 +126,7 @@ def test_fp32_losses_and_gradients_match_the_reference():
 
 @pytest.mark.skipif(not cpu_has_bf16(), reason="needs a CPU with bf16 units (AMX-BF16 or AVX512-BF16)")
 def test_bf16_losses_and_gradients_stay_close_to_the_fp32_reference():
+    """In bf16 the losses of learner/losses.py hold within the documented tolerance."""
     # Documented bf16 tolerance: losses within 5e-4 relative, each network's gradient cosine >= 0.9999
     # (measured over seeds 0-2: losses within 8e-5, cosines >= 0.99997).
     loss_errors, cosines = compare_with_reference("bf16", seed=1)
@@ -143,6 +149,7 @@ def test_cpu_info_names_the_cpu_and_its_instruction_set():
 
 
 def test_fp32_updates_match_the_reference_step_for_step():
+    """Three updates of HybridSAC and of the reference on learner/losses.py: same losses, same weights."""
     agent = make_agent("fp32", seed=2)
     reference = ReferenceHybridSAC(agent)
     for step in range(3):

@@ -1,8 +1,10 @@
-"""The hybrid-SAC update written plainly in fp32, as the original code does it (tests and benchmark only).
+"""The hybrid-SAC update written plainly in fp32: the readable learner, built from `learner.losses`.
 
-A module per parameter head called in a Python loop, Q evaluated per primitive, every head run for the
-target, one optimizer per network stepped in MAPLE's order (alphas, policy, Q1, Q2). It shares the
-loss definition with `maple_rl.learner.sac.HybridSAC`, which must give the same numbers faster.
+One nn.Sequential per network and per parameter head, the heads called in a Python loop, Q evaluated
+per primitive, every head run for the target, and one Adam optimizer per network stepped in MAPLE's
+order (alphas, policy, Q1, Q2), then the Polyak update. `maple_rl.learner.sac.HybridSAC` computes the
+same losses faster; tests/test_learner.py holds it to this learner, and `maple-rl bench learner` times
+the two against each other.
 """
 
 from __future__ import annotations
@@ -11,9 +13,10 @@ import torch
 from torch import Tensor, nn
 
 from maple_rl.learner.config import entropy_targets
-from maple_rl.learner.networks import StackedMLP, split_gaussian, tanh_gaussian_log_prob
+from maple_rl.learner.losses import Networks, critic_losses, policy_loss, temperature_loss
+from maple_rl.learner.networks import StackedMLP
 from maple_rl.learner.replay import Batch
-from maple_rl.learner.sac import HybridSAC, UpdateNoise, log_probs_from_logits, q_input
+from maple_rl.learner.sac import HybridSAC, UpdateNoise
 
 NETWORKS = ("task_policy", "param_policy", "q", "q_target")
 
@@ -31,7 +34,7 @@ def mlp_like(stacked: StackedMLP, member: int) -> nn.Sequential:
 
 
 class ReferenceHybridSAC:
-    """Straightforward fp32 hybrid SAC, built as a copy of a HybridSAC (same weights, same schedule)."""
+    """Plain fp32 hybrid SAC on `learner.losses`, a copy of a HybridSAC (same weights, same schedule)."""
 
     def __init__(self, agent: HybridSAC) -> None:
         self.config, self.device = agent.config, agent.device
@@ -42,23 +45,25 @@ class ReferenceHybridSAC:
             name: [mlp_like(getattr(agent, name), i) for i in range(len(getattr(agent, name).weights[0]))]
             for name in NETWORKS
         }
-        self.task_policy = self.members["task_policy"][0]
-        self.heads = self.members["param_policy"]
-        self.q1, self.q2 = self.members["q"]
-        self.q1_target, self.q2_target = self.members["q_target"]
+        self.nets = Networks(
+            self.members["task_policy"][0],
+            self.members["param_policy"],
+            *self.members["q"],
+            *self.members["q_target"],
+        )
         self.log_alpha_s = agent.log_alpha_s.detach().clone().requires_grad_(True)
         self.log_alpha_p = agent.log_alpha_p.detach().clone().requires_grad_(True)
         policy_parameters = [
-            *self.task_policy.parameters(),
-            *(p for head in self.heads for p in head.parameters()),
+            *self.nets.task_policy.parameters(),
+            *(p for head in self.nets.heads for p in head.parameters()),
         ]
         lr = self.config.lr
         self.optimizers = {
             "alpha_s_loss": torch.optim.Adam([self.log_alpha_s], lr=lr),
             "alpha_p_loss": torch.optim.Adam([self.log_alpha_p], lr=lr),
             "policy_loss": torch.optim.Adam(policy_parameters, lr=lr),
-            "q1_loss": torch.optim.Adam(self.q1.parameters(), lr=lr),
-            "q2_loss": torch.optim.Adam(self.q2.parameters(), lr=lr),
+            "q1_loss": torch.optim.Adam(self.nets.q1.parameters(), lr=lr),
+            "q2_loss": torch.optim.Adam(self.nets.q2.parameters(), lr=lr),
         }
         self.set_epoch(agent.epoch)
 
@@ -68,58 +73,25 @@ class ReferenceHybridSAC:
             self.config, self.num_primitives, self.param_dim, epoch
         )
 
-    def _log_probs(self, obs: Tensor) -> Tensor:
-        return log_probs_from_logits(self.task_policy(obs))
-
-    def _one_hot(self, k: int | Tensor, batch_size: int) -> Tensor:
-        index = torch.full((batch_size,), k, device=self.device) if isinstance(k, int) else k
-        return nn.functional.one_hot(index, self.num_primitives).float()
-
     def compute_losses(self, batch: Batch, noise: UpdateNoise | None = None) -> dict[str, Tensor]:
-        """The five losses of one update (scalar tensors)."""
-        K, B = self.num_primitives, len(batch.obs)
+        """The five losses of one update (scalar tensors), as `learner.losses` defines them."""
         if noise is None:
-            noise = UpdateNoise.sample(B, K, self.param_dim, self.device, self.generator)
+            noise = UpdateNoise.sample(
+                len(batch.obs), self.num_primitives, self.param_dim, self.device, self.generator
+            )
         alpha_s, alpha_p = self.log_alpha_s.exp().detach(), self.log_alpha_p.exp().detach()
-
-        with torch.no_grad():
-            next_log_probs = self._log_probs(batch.next_obs)
-            next_k = (next_log_probs + noise.next_gumbel).argmax(dim=-1)
-            every_head = torch.stack([head(batch.next_obs) for head in self.heads])  # (K, B, 2P)
-            next_mean, next_log_std = split_gaussian(every_head[next_k, torch.arange(B)])
-            next_pre_tanh = next_mean + next_log_std.exp() * noise.next_eps
-            next_log_pi_p = tanh_gaussian_log_prob(noise.next_eps, next_log_std, next_pre_tanh)
-            next_log_pi_s = next_log_probs.gather(-1, next_k[:, None]).squeeze(-1)
-            next_input = q_input(batch.next_obs, self._one_hot(next_k, B), torch.tanh(next_pre_tanh))
-            next_q = torch.min(self.q1_target(next_input), self.q2_target(next_input)).squeeze(-1)
-            soft_value = next_q - alpha_p * next_log_pi_p - alpha_s * next_log_pi_s
-            q_target = batch.reward + self.config.gamma * (1.0 - batch.terminal) * soft_value
-
-        replayed = q_input(batch.obs, self._one_hot(batch.k, B), batch.x)
-        q1_loss = (self.q1(replayed).squeeze(-1) - q_target).square().mean()
-        q2_loss = (self.q2(replayed).squeeze(-1) - q_target).square().mean()
-
-        log_probs = self._log_probs(batch.obs)
-        policy_terms, log_pi_s_terms, log_pi_p_terms = [], [], []
-        for k, head in enumerate(self.heads):
-            mean, log_std = split_gaussian(head(batch.obs))
-            pre_tanh = mean + log_std.exp() * noise.policy_eps[k]
-            log_pi_p = tanh_gaussian_log_prob(noise.policy_eps[k], log_std, pre_tanh)
-            new_input = q_input(batch.obs, self._one_hot(k, B), torch.tanh(pre_tanh))
-            q_new = torch.min(self.q1(new_input), self.q2(new_input)).squeeze(-1)
-            weight = log_probs[:, k].exp()
-            policy_terms.append(weight * (alpha_p * log_pi_p + alpha_s * log_probs[:, k] - q_new))
-            log_pi_s_terms.append(weight * log_probs[:, k])
-            log_pi_p_terms.append(weight * log_pi_p)
-        policy_loss = sum(policy_terms).mean()
-        expected_log_pi_s = sum(log_pi_s_terms).mean()
-        expected_log_pi_p = sum(log_pi_p_terms).mean()
+        q1_loss, q2_loss = critic_losses(
+            self.nets, batch, noise.next_gumbel, noise.next_eps, alpha_s, alpha_p, self.config.gamma
+        )
+        loss, expected_log_pi_s, expected_log_pi_p = policy_loss(
+            self.nets, batch.obs, noise.policy_eps, alpha_s, alpha_p
+        )
         return {
             "q1_loss": q1_loss,
             "q2_loss": q2_loss,
-            "policy_loss": policy_loss,
-            "alpha_s_loss": -self.log_alpha_s * (expected_log_pi_s + self.target_entropy_s).detach(),
-            "alpha_p_loss": -self.log_alpha_p * (expected_log_pi_p + self.target_entropy_p).detach(),
+            "policy_loss": loss,
+            "alpha_s_loss": temperature_loss(self.log_alpha_s, expected_log_pi_s, self.target_entropy_s),
+            "alpha_p_loss": temperature_loss(self.log_alpha_p, expected_log_pi_p, self.target_entropy_p),
         }
 
     def update(self, batch: Batch, noise: UpdateNoise | None = None) -> dict[str, float]:
@@ -130,7 +102,8 @@ class ReferenceHybridSAC:
             losses[name].backward()
             optimizer.step()
         with torch.no_grad():
-            for target, source in ((self.q1_target, self.q1), (self.q2_target, self.q2)):
+            nets = self.nets
+            for target, source in ((nets.q1_target, nets.q1), (nets.q2_target, nets.q2)):
                 for target_param, param in zip(target.parameters(), source.parameters(), strict=True):
                     target_param.mul_(1.0 - self.config.tau).add_(param, alpha=self.config.tau)
         return {name: loss.item() for name, loss in losses.items()}

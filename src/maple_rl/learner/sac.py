@@ -1,7 +1,7 @@
 """Hybrid SAC (MAPLE): a task policy over K primitives, K parameter policies, twin Q, two temperatures.
 
-The update is the original MAPLE loss (full expectation over primitives for the policy and
-temperature losses, one sampled (k', x') for the Q target), computed fast:
+The update is the original MAPLE loss as `maple_rl.learner.losses` writes it (full expectation over
+primitives for the policy and temperature losses, one sampled (k', x') for the Q target), computed fast:
 - the K parameter heads and the twin Q functions are stacked networks, one autograd node each;
 - on the policy path Q is frozen and only its minimum is differentiated, into the parameters x
   (`StackedMLP.frozen_min`), and the policy objective over all K heads, sample and tanh correction
@@ -11,7 +11,8 @@ temperature losses, one sampled (k', x') for the Q target), computed fast:
 - all five losses come from one forward pass and share one backward and one fused Adam step (their
   parameter sets are disjoint, so this equals stepping the optimizers one after another);
 - bf16 matmuls and activations where the hardware has bf16 matrix units (weights, losses, Adam in fp32).
-`maple_rl.learner.reference` is the same loss written plainly, for tests and the benchmark.
+`maple_rl.learner.reference` steps the losses of `learner.losses` plainly, in fp32; docs/algorithm.md
+has them as equations.
 """
 
 from __future__ import annotations
@@ -24,8 +25,8 @@ from torch import Tensor
 
 from maple_rl.learner.allocator import retain_freed_memory
 from maple_rl.learner.config import SACConfig, entropy_targets
+from maple_rl.learner.losses import log_probs_from_logits, q_input
 from maple_rl.learner.networks import (
-    LOGIT_LIMIT,
     StackedMLP,
     padded_rows,
     split_gaussian,
@@ -64,18 +65,16 @@ class UpdateNoise:
         )
 
 
-def log_probs_from_logits(logits: Tensor) -> Tensor:
-    """log pi(k | s) from task-policy logits (clamped to +-LOGIT_LIMIT), over the last dim."""
-    return torch.log_softmax(logits.clamp(-LOGIT_LIMIT, LOGIT_LIMIT), dim=-1)
-
-
-def q_input(obs: Tensor, one_hot: Tensor, x: Tensor) -> Tensor:
-    """The critics' input concat(s, one-hot(k), x); no masking of parameter dims a primitive ignores."""
-    return torch.cat([obs, one_hot, x], dim=-1)
-
-
 class HybridSAC:
-    """MAPLE's learner: act with the hierarchical policy, update from replay batches."""
+    """MAPLE's learner: act with the hierarchical policy, update from replay batches.
+
+    `update` computes exactly the losses of `maple_rl.learner.losses`, faster (in bf16, up to its
+    rounding). tests/test_learner.py holds it to the fp32 reference built from them
+    (`reference.ReferenceHybridSAC`):
+    test_fp32_losses_and_gradients_match_the_reference (losses and each network's gradients, one
+    update), test_fp32_updates_match_the_reference_step_for_step (losses and weights over three
+    updates) and test_bf16_losses_and_gradients_stay_close_to_the_fp32_reference (the bf16 tolerance).
+    """
 
     def __init__(
         self,
