@@ -25,7 +25,8 @@ ASYNC_TOY = {
 def _rows(run_dir):
     with (run_dir / "progress.csv").open() as f:
         return [
-            {k: v for k, v in row.items() if not k.startswith(("time/", "wall"))} for row in csv.DictReader(f)
+            {k: v for k, v in row.items() if not k.startswith(("time/", "wall", "mem/"))}
+            for row in csv.DictReader(f)
         ]
 
 

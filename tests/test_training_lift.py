@@ -22,7 +22,8 @@ def read_rows(run_dir):
 
 def without_timing(rows):
     return [
-        {k: v for k, v in row.items() if not k.startswith("time/") and k != "wall_time_s"} for row in rows
+        {k: v for k, v in row.items() if not k.startswith(("time/", "mem/")) and k != "wall_time_s"}
+        for row in rows
     ]
 
 

@@ -33,17 +33,30 @@ TOY_CONFIG = {
 }
 
 
-def test_hybrid_sac_solves_toy_point_within_two_cpu_minutes(tmp_path):
+def test_hybrid_sac_solves_toy_point_within_two_cpu_minutes_and_stops_there(tmp_path):
     start = time.process_time()  # CPU time: the budget is two CPU minutes, whatever the load
-    run_dir = train(apply_overrides(load_preset("smoke"), TOY_CONFIG), out=tmp_path)
+    cfg = apply_overrides(load_preset("smoke"), {**TOY_CONFIG, "stop_success": "0.9", "stop_evals": "2"})
+    run_dir = train(cfg, out=tmp_path)
     elapsed = time.process_time() - start
-    with (run_dir / "progress.csv").open() as f:
-        evaluations = [row for row in csv.DictReader(f) if row["eval/success_rate"]]
+    evaluations = _evaluations(run_dir)
     assert float(evaluations[0]["eval/success_rate"]) < 0.2  # the untrained policy does not solve it
-    final = evaluations[-1]
-    assert int(final["epoch"]) == 28 and int(final["eval/episodes"]) == 50
-    assert float(final["eval/success_rate"]) >= 0.9, [row["eval/success_rate"] for row in evaluations]
+    success = [float(row["eval/success_rate"]) for row in evaluations]
+    assert int(evaluations[-1]["eval/episodes"]) == 50
+    assert success[-2:] >= [0.9, 0.9], success
+    assert not any(a >= 0.9 and b >= 0.9 for a, b in zip(success[:-2], success[1:-1], strict=True)), success
     assert elapsed < 120
+    with (run_dir / "progress.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    # It stopped at the second such evaluation, and the process's resident memory is logged every epoch.
+    assert rows[-1]["epoch"] == evaluations[-1]["epoch"]
+    assert all(0 < float(row["mem/rss_mb"]) < 4096 for row in rows)
+    train(cfg, out=tmp_path, resume=run_dir)  # a stopped run stays stopped
+    assert len(_evaluations(run_dir)) == len(evaluations)
+
+
+def _evaluations(run_dir):
+    with (run_dir / "progress.csv").open() as f:
+        return [row for row in csv.DictReader(f) if row["eval/success_rate"]]
 
 
 def test_bf16_without_bf16_units_is_refused_before_a_run_directory_exists(tmp_path, monkeypatch):

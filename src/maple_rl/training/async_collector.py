@@ -39,6 +39,7 @@ from maple_rl.learner.threads import start_intra_op_workers
 from maple_rl.prior import PriorKnowledge
 from maple_rl.training.collector import Collector, EpisodeStats, Replay
 from maple_rl.training.config import TrainConfig
+from maple_rl.training.run_log import resident_mb
 
 POLICY_NETWORKS = ("task_policy", "param_policy")  # what acting needs of HybridSAC
 SHUTDOWN_TIMEOUT_S = 10.0
@@ -222,6 +223,10 @@ class PipelinedExploration:
         if more_epochs:
             self.collector.submit(self.cfg.expl_steps_per_epoch, self.cfg.budget_unit, self.pending)
         return episodes
+
+    def resident_mb(self) -> float | None:
+        """The collector process's resident memory in MB (None before it starts)."""
+        return None if self.collector is None else resident_mb(self.collector.process.pid)
 
     def collecting(self) -> bool:
         """Whether the collector process is exploring right now (its CPU is taken)."""

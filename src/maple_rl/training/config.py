@@ -92,6 +92,9 @@ class TrainConfig:
     device: str = "auto"  # "auto" (cuda if available), "cpu" or "cuda"
     save_replay: bool = True  # include the replay buffer in checkpoints (needed for exact resume)
     async_collection: bool = False  # explore in a pinned process during the updates (async_collector.py)
+    # Stop early once `stop_evals` consecutive evaluations reach this success rate (0: never).
+    stop_success: float = 0.0
+    stop_evals: int = 2
 
     def __post_init__(self) -> None:
         if self.budget_unit not in BUDGET_UNITS:
@@ -105,6 +108,12 @@ class TrainConfig:
                 raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)}")
         if self.torch_threads < 0:
             raise ValueError(f"torch_threads must be 0 (auto) or a positive count, got {self.torch_threads}")
+        if not 0.0 <= self.stop_success <= 1.0:
+            raise ValueError(
+                f"stop_success must be a success rate in [0, 1] (0: off), got {self.stop_success}"
+            )
+        if self.stop_evals < 1:
+            raise ValueError(f"stop_evals must be a positive integer, got {self.stop_evals}")
         for name in ("warmup_steps", "expl_steps_per_epoch", "updates_per_epoch", "eval_steps"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")

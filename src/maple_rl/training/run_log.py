@@ -8,6 +8,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +25,16 @@ TRAIN_COLUMNS = [
     "train/q_mean",
 ]
 TIME_COLUMNS = ["wall_time_s", "time/explore_s", "time/train_s", "time/eval_s"]
+MEMORY_COLUMNS = ["mem/rss_mb", "mem/collector_rss_mb"]
+
+
+def resident_mb(pid: int | None = None) -> float | None:
+    """Resident memory of a process (this one by default) in MB, or None where /proc is absent."""
+    try:
+        pages = int(Path(f"/proc/{pid or 'self'}/statm").read_text().split()[1])
+    except (OSError, IndexError, ValueError):
+        return None
+    return round(pages * os.sysconf("SC_PAGE_SIZE") / 2**20, 1)
 
 
 def progress_columns(stage_names: list[str], primitive_names: list[str]) -> list[str]:
@@ -48,6 +59,7 @@ def progress_columns(stage_names: list[str], primitive_names: list[str]) -> list
         "time/explore_s",
         "time/train_s",
         "time/eval_s",
+        *MEMORY_COLUMNS,
     ]
 
 

@@ -40,10 +40,18 @@ from maple_rl.training.checkpoint import find_checkpoint, load_checkpoint, save_
 from maple_rl.training.collector import Collector, agent_obs_dim, build_prior, shaping_mean, summarize
 from maple_rl.training.config import TrainConfig, config_from_dict, load_preset
 from maple_rl.training.interrupts import deferred_interrupts
-from maple_rl.training.run_log import TRAIN_COLUMNS, RunLog
+from maple_rl.training.run_log import TRAIN_COLUMNS, RunLog, resident_mb
 
 # Fields a resumed run may change: they do not alter what the run computes.
-RESUMABLE_CHANGES = ("epochs", "device", "torch_threads", "checkpoint_every", "save_replay")
+RESUMABLE_CHANGES = (
+    "epochs",
+    "device",
+    "torch_threads",
+    "checkpoint_every",
+    "save_replay",
+    "stop_success",
+    "stop_evals",
+)
 
 
 def resolve_device(device: str) -> str:
@@ -159,6 +167,9 @@ class Trainer:
                 self._warm_up()
                 self._mark_restore_point()
             for epoch in range(self.epoch + 1, self.cfg.epochs):
+                if self._stop_reached():
+                    bar.write(f"stopped early: {self._stop_reason()}", file=sys.stderr)
+                    break
                 row, stage_names = self._run_epoch(epoch)
                 with deferred_interrupts():  # the row, the restore point and latest.pt: all or none
                     self.log.write_row(row, stage_names)
@@ -166,7 +177,7 @@ class Trainer:
                     self._mark_restore_point()
                     # latest.pt after every epoch, so a crash loses at most the epoch in progress;
                     # a numbered snapshot (without the replay) every checkpoint_every epochs.
-                    last = epoch == self.cfg.epochs - 1
+                    last = epoch == self.cfg.epochs - 1 or self._stop_reached()
                     self._save(
                         self.restore_point, keep_epoch=(epoch + 1) % self.cfg.checkpoint_every == 0 or last
                     )
@@ -206,6 +217,8 @@ class Trainer:
             eval_episodes = self.collector.collect(cfg.eval_steps, cfg.budget_unit, True)
             self.log.write_eval_episodes(epoch, [e.to_json() for e in eval_episodes])
             row.update(summarize(eval_episodes, self.primitive_names, "eval"))
+            reached = self.cfg.stop_success > 0 and row["eval/success_rate"] >= self.cfg.stop_success
+            self.counters["eval_streak"] = self.counters.get("eval_streak", 0) + 1 if reached else 0
         t1 = time.perf_counter()
         if self.pipeline is None:
             expl_episodes = self.collector.collect(
@@ -228,6 +241,8 @@ class Trainer:
                 "time/eval_s": t1 - t0,
                 "time/explore_s": t2 - t1,
                 "time/train_s": t3 - t2,
+                "mem/rss_mb": resident_mb(),
+                "mem/collector_rss_mb": None if self.pipeline is None else self.pipeline.resident_mb(),
             }
         )
         self.counters["wall_time_s"] = row["wall_time_s"] = time.perf_counter() - self.clock_start
@@ -235,6 +250,16 @@ class Trainer:
             list((expl_episodes or eval_episodes)[0].stage_success) if expl_episodes or eval_episodes else []
         )
         return row, stage_names
+
+    def _stop_reached(self) -> bool:
+        """Whether the last `stop_evals` evaluations all reached `stop_success`."""
+        return self.cfg.stop_success > 0 and self.counters.get("eval_streak", 0) >= self.cfg.stop_evals
+
+    def _stop_reason(self) -> str:
+        return (
+            f"{self.cfg.stop_evals} consecutive evaluations reached success {self.cfg.stop_success:.0%} "
+            f"(epoch {self.epoch}); continue with --resume {self.run_dir} --stop_success 0"
+        )
 
     def _check_budgets(self) -> None:
         """A budget that cannot hold one whole episode would collect nothing (no episode is cut short)."""
