@@ -13,7 +13,7 @@ import argparse
 import imageio.v2 as imageio
 
 import maple_rl
-from maple_rl.training.trainer import read_run_config
+from maple_rl.training.setup import read_run_config
 
 
 def main(argv: list[str] | None = None) -> dict:

@@ -12,7 +12,7 @@ import maple_rl
 from maple_rl.training import apply_overrides, load_preset, train
 from maple_rl.training.async_collector import AsyncCollector, collection_request, pinned_cpus
 from maple_rl.training.checkpoint import load_checkpoint
-from maple_rl.training.trainer import build_agent
+from maple_rl.training.setup import build_agent
 
 ASYNC_TOY = {
     "env.task": "toy_point",

@@ -9,7 +9,7 @@ import pytest
 import maple_rl
 from maple_rl.cli.main import main
 from maple_rl.experiments.demos import record_demos, replay_low_level
-from maple_rl.sim.tasks import reference_sequence
+from maple_rl.sim.registry import reference_sequence
 from maple_rl.sim.wrappers import FlatActionWrapper
 
 ROW_KEYS = ("actions", "rewards", "dones", "states")

@@ -12,7 +12,7 @@ import maple_rl
 from maple_rl.sim.tasks.base import PlanStep
 from maple_rl.sim.tasks.peg_insertion import align_score
 from maple_rl.training.config import apply_overrides, load_preset
-from maple_rl.training.trainer import build_agent
+from maple_rl.training.setup import build_agent
 
 COLLISION_ONLY = np.array([1, 0, 0, 0, 0, 0], dtype=np.uint8)  # mj_ray: geom group 0 (collision geoms)
 

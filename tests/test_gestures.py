@@ -27,6 +27,7 @@ from maple_rl.prior.synthetic_demonstration import (
     gestures_for_sequence,
     run_demo,
 )
+from maple_rl.sim.registry import reference_sequence
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "gestures"
 TASK = ["atomic", "reach", "grasp", "push", "open"]
@@ -172,12 +173,9 @@ def test_cli_eval_and_demo(model_file, tmp_path, capsys):
 
 
 def test_cli_demo_task_uses_its_reference_sequence(model_file, capsys):
-    tasks = pytest.importorskip("maple_rl.sim.tasks")
-    if not hasattr(tasks, "reference_sequence"):
-        pytest.skip("maple_rl.sim.tasks.reference_sequence does not exist yet")
     demo = ["gestures", "demo", "--data", str(DATA), "--model", str(model_file), "--json"]
     assert main([*demo, "--task", "lift", "--episodes", "5"]) == 0
     result = json.loads(capsys.readouterr().out)
-    assert result["reference"] == tasks.reference_sequence("lift") and result["exact_recovery_rate"] == 1.0
+    assert result["reference"] == reference_sequence("lift") and result["exact_recovery_rate"] == 1.0
     assert main([*demo, "--task", "no_such_task"]) == 2
     assert "no_such_task" in capsys.readouterr().err

@@ -22,7 +22,8 @@ from maple_rl.learner.policy_objective import PolicyObjective, tanh_gaussian_sam
 from maple_rl.learner.precision import BF16_OVERRIDE, ISA_FLAGS, cpu_has_bf16, cpu_info
 from maple_rl.learner.reference import ReferenceHybridSAC
 from maple_rl.learner.sac import LOSS_KEYS
-from maple_rl.learner.threads import one_thread, resolve_threads, update_is_thread_invariant
+from maple_rl.learner.thread_invariance import update_is_thread_invariant
+from maple_rl.learner.threads import one_thread, resolve_threads
 
 OBS_DIM, K, P, BATCH = 21, 5, 7, 256  # MAPLE's Lift sizes, a smaller batch and width for speed
 NETWORK_LOSSES = {

@@ -11,8 +11,7 @@ from typing import Any
 
 from maple_rl.sim.registry import make, register_gym_ids, register_task, task_names
 from maple_rl.sim.wrappers import FlatActionWrapper
-
-__version__ = "0.1.0"
+from maple_rl.version import __version__
 
 # The training API imports torch; it loads on first use so `import maple_rl` stays light.
 _TRAINING_API = (

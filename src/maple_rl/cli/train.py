@@ -105,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
     previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         from maple_rl.training import apply_overrides, load_preset, train  # deferred: imports torch
-        from maple_rl.training.trainer import read_run_config
+        from maple_rl.training.setup import read_run_config
 
         overrides = overrides_from_args(args)
         if args.resume:

@@ -67,7 +67,7 @@ class Trajectory:
 
 def _policy(run: str | Path, task: str) -> tuple[Any, dict[str, Any]]:
     """A trained run's agent and env options; its task must be `task`."""
-    from maple_rl.training.trainer import read_run_config  # deferred: imports torch
+    from maple_rl.training.setup import read_run_config  # deferred: imports torch
 
     cfg = read_run_config(Path(run))
     if cfg.env.task != task:

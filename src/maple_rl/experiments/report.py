@@ -96,7 +96,7 @@ def reference_for(group: RunGroup, reference: str | None) -> list[str] | None:
         from maple_rl.prior import parse_sequence
 
         return list(parse_sequence(reference, _primitive_names(group)).names)
-    from maple_rl.sim.tasks import reference_sequence
+    from maple_rl.sim.registry import reference_sequence
 
     try:
         return reference_sequence(group.task)

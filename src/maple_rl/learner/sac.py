@@ -16,8 +16,6 @@ temperature losses, one sampled (k', x') for the Q target), computed fast:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import torch
 from torch import Tensor
@@ -30,38 +28,13 @@ from maple_rl.learner.networks import (
     padded_rows,
     split_gaussian,
 )
+from maple_rl.learner.noise import UpdateNoise
 from maple_rl.learner.policy_objective import PolicyObjective, tanh_gaussian_sample
 from maple_rl.learner.precision import use_bf16
 from maple_rl.learner.replay import Batch
 from maple_rl.learner.threads import one_thread
 
 LOSS_KEYS = ("q1_loss", "q2_loss", "policy_loss", "alpha_s_loss", "alpha_p_loss")
-
-
-@dataclass
-class UpdateNoise:
-    """The random numbers of one update; give two learners the same ones to compare them exactly."""
-
-    policy_eps: Tensor  # (K, B, P) standard normal: one reparameterised x_k per head
-    next_eps: Tensor  # (B, P) standard normal: x' ~ pi_p(. | s', k')
-    next_gumbel: Tensor  # (B, K) standard Gumbel: k' = argmax(log pi(. | s') + gumbel) ~ pi(. | s')
-
-    @staticmethod
-    def sample(
-        batch_size: int, num_primitives: int, param_dim: int, device: torch.device, generator: torch.Generator
-    ) -> UpdateNoise:
-        """Fresh noise for one update."""
-
-        def normal(*shape: int) -> Tensor:
-            return torch.randn(*shape, device=device, generator=generator)
-
-        # -log(-log U): torch's exponential_ is a scalar loop on the CPU, 5x slower than rand and two logs.
-        uniform = torch.rand(batch_size, num_primitives, device=device, generator=generator)
-        return UpdateNoise(
-            policy_eps=normal(num_primitives, batch_size, param_dim),
-            next_eps=normal(batch_size, param_dim),
-            next_gumbel=uniform.log_().neg_().log_().neg_(),
-        )
 
 
 def log_probs_from_logits(logits: Tensor) -> Tensor:

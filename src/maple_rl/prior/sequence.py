@@ -154,13 +154,3 @@ def read_description_file(path: Path) -> list[str]:
     if isinstance(content, list) and all(isinstance(word, str) for word in content):
         return content
     raise ValueError(f"description file {path} must hold a list of primitive words (or 'sequence: [...]')")
-
-
-def parse_sequence(description: Description, primitive_names: Sequence[str]) -> PrimitiveSequence:
-    """Map a description (words, list, YAML/JSON file, or a .npz/.npy gesture demonstration recognised with
-    the saved gesture model) onto the task's primitives."""
-    if isinstance(description, str | Path) and str(description).strip().lower().endswith((".npz", ".npy")):
-        from maple_rl.prior.gesture_mapping import sequence_from_gesture_file  # deferred: circular import
-
-        return sequence_from_gesture_file(description, primitive_names)
-    return DirectMapping(primitive_names)(description)

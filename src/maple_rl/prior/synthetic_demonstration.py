@@ -14,7 +14,8 @@ from maple_rl.prior.edit_distance import edit_distance
 from maple_rl.prior.gesture_data import GestureDataset, load_gesture_data
 from maple_rl.prior.gesture_mapping import DEFAULT_MIN_FRAMES, GestureMapping
 from maple_rl.prior.gesture_table import load_gesture_table
-from maple_rl.prior.sequence import DirectMapping, parse_sequence
+from maple_rl.prior.parse import parse_sequence
+from maple_rl.prior.sequence import DirectMapping
 from maple_rl.prior.vocabulary import SYNONYMS, canonical_primitive
 
 
@@ -42,13 +43,9 @@ def reference_from_sequence(sequence: str) -> list[str]:
 
 
 def reference_from_task(task: str) -> list[str]:
-    """Reference primitive names of a task's scripted plan (`maple_rl.sim.tasks.reference_sequence`)."""
-    try:
-        from maple_rl.sim.tasks import reference_sequence
-    except ImportError:
-        raise ValueError(
-            "maple_rl.sim.tasks.reference_sequence is not available; pass --sequence instead of --task"
-        ) from None
+    """Reference primitive names of a task's scripted plan (`maple_rl.sim.registry.reference_sequence`)."""
+    from maple_rl.sim.registry import reference_sequence  # deferred: only --task needs the task suite
+
     try:
         reference = list(reference_sequence(task))
     except (KeyError, NotImplementedError) as err:

@@ -39,6 +39,7 @@ from maple_rl.learner.threads import start_intra_op_workers
 from maple_rl.prior import PriorKnowledge
 from maple_rl.training.collector import Collector, EpisodeStats, Replay
 from maple_rl.training.config import TrainConfig
+from maple_rl.training.setup import build_agent, build_env
 
 POLICY_NETWORKS = ("task_policy", "param_policy")  # what acting needs of HybridSAC
 SHUTDOWN_TIMEOUT_S = 10.0
@@ -81,8 +82,6 @@ def _collector_main(
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the trainer's; it shuts this process down
     if cpu is not None:
         os.sched_setaffinity(0, {cpu})
-    from maple_rl.training.trainer import build_agent, build_env  # the trainer imports this module
-
     try:
         env = build_env(cfg)
         agent = build_agent(cfg, obs_dim, len(env.primitive_names), env.param_dim, "cpu")

@@ -12,7 +12,7 @@ from maple_rl.learner import HybridSAC
 from maple_rl.training.checkpoint import find_checkpoint, load_checkpoint
 from maple_rl.training.collector import Collector, agent_obs_dim, build_prior
 from maple_rl.training.config import TrainConfig, apply_overrides
-from maple_rl.training.trainer import build_agent, build_env, read_run_config, resolve_device
+from maple_rl.training.setup import build_agent, build_env, read_run_config, resolve_device
 
 
 def load_agent(run_dir: str | Path, checkpoint: str | Path | None = None, device: str = "cpu") -> HybridSAC:
@@ -81,7 +81,7 @@ def record_video(
     image_size: int = 320,
 ) -> dict[str, Any]:
     """Deterministic rollouts rendered to an mp4, one captioned frame per control step."""
-    from maple_rl.experiments.video import VideoWriter  # deferred: imports imageio and PIL
+    from maple_rl.training.video import VideoWriter  # deferred: imports imageio and PIL
 
     collector, checkpoint_path, epoch = _evaluation_collector(
         run_dir, checkpoint, episodes, env_overrides, seed, "cpu", render=True, image_size=image_size

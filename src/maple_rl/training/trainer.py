@@ -24,68 +24,25 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import torch
 from tqdm import tqdm
 
-import maple_rl
-from maple_rl.learner import HybridSAC, ReplayBuffer
-from maple_rl.learner.allocator import release_free_memory
+from maple_rl.learner import ReplayBuffer
 from maple_rl.learner.precision import cpu_info, use_bf16
-from maple_rl.learner.threads import resolve_threads, set_threads, update_is_thread_invariant
-from maple_rl.sim.tasks import TASKS, Task
+from maple_rl.learner.thread_invariance import update_is_thread_invariant
+from maple_rl.learner.threads import resolve_threads, set_threads
 from maple_rl.training.async_collector import PipelinedExploration
 from maple_rl.training.checkpoint import find_checkpoint, load_checkpoint, save_checkpoint
 from maple_rl.training.collector import Collector, agent_obs_dim, build_prior, shaping_mean, summarize
-from maple_rl.training.config import TrainConfig, config_from_dict, load_preset
+from maple_rl.training.config import TrainConfig, load_preset
 from maple_rl.training.interrupts import deferred_interrupts
 from maple_rl.training.run_log import TRAIN_COLUMNS, RunLog
+from maple_rl.training.setup import build_agent, build_env, read_run_config, resolve_device
+from maple_rl.version import __version__
 
 # Fields a resumed run may change: they do not alter what the run computes.
 RESUMABLE_CHANGES = ("epochs", "device", "torch_threads", "checkpoint_every", "save_replay")
-
-
-def resolve_device(device: str) -> str:
-    """ "auto" -> "cuda" when a GPU is visible, else "cpu"; "cuda" without a GPU is an error."""
-    if device == "auto":
-        return "cuda" if torch.cuda.is_available() else "cpu"
-    if device == "cuda" and not torch.cuda.is_available():
-        raise ValueError("device 'cuda' requested but torch sees no GPU; use --device cpu or auto")
-    return device
-
-
-def build_env(cfg: TrainConfig, **extra: Any) -> gym.Env:
-    """The task's primitive environment with the config's env options (plus e.g. render=True)."""
-    env = maple_rl.make(cfg.env.task, **cfg.env.options(), **extra)
-    release_free_memory()  # the model compile's peak, otherwise kept as free heap for the whole run
-    return env
-
-
-def build_agent(
-    cfg: TrainConfig, obs_dim: int, num_primitives: int, param_dim: int, device: str
-) -> HybridSAC:
-    """A fresh HybridSAC of these sizes; cfg.torch_threads governs torch's thread count.
-
-    sac.task_entropy_final None (the maple preset) takes the task's own scale.
-    """
-    task_entropy = cfg.sac.task_entropy_final
-    if task_entropy is None:
-        task_entropy = (
-            TASKS[cfg.env.task].task_entropy_final if cfg.env.task in TASKS else Task.task_entropy_final
-        )
-    sac = dataclasses.replace(
-        cfg.sac, num_threads=resolve_threads(cfg.torch_threads), task_entropy_final=task_entropy
-    )
-    return HybridSAC(obs_dim, num_primitives, param_dim, config=sac, device=device)
-
-
-def read_run_config(run_dir: Path) -> TrainConfig:
-    """The TrainConfig saved in RUN/config.json."""
-    path = Path(run_dir) / "config.json"
-    if not path.is_file():
-        raise FileNotFoundError(f"{path} does not exist: {run_dir} is not a maple-rl run directory")
-    return config_from_dict(json.loads(path.read_text()))
 
 
 def train(
@@ -425,7 +382,7 @@ def _new_run_dir(out: Path, cfg: TrainConfig) -> Path:
 def _write_config(run_dir: Path, cfg: TrainConfig) -> None:
     data = {
         **dataclasses.asdict(cfg),
-        "maple_rl_version": maple_rl.__version__,
+        "maple_rl_version": __version__,
         "platform": {**cpu_info(), "torch_threads": resolve_threads(cfg.torch_threads)},
     }
     (run_dir / "config.json").write_text(json.dumps(data, indent=2))

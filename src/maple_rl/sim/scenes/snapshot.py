@@ -7,8 +7,7 @@ from pathlib import Path
 import imageio.v3 as iio
 import numpy as np
 
-from maple_rl.sim.registry import make
-from maple_rl.sim.tasks import TASKS
+from maple_rl.sim.registry import TASKS, make
 
 
 def initial_scene(
