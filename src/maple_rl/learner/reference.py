@@ -15,8 +15,9 @@ from torch import Tensor, nn
 from maple_rl.learner.config import entropy_targets
 from maple_rl.learner.losses import Networks, critic_losses, policy_loss, temperature_loss
 from maple_rl.learner.networks import StackedMLP
+from maple_rl.learner.noise import UpdateNoise
 from maple_rl.learner.replay import Batch
-from maple_rl.learner.sac import HybridSAC, UpdateNoise
+from maple_rl.learner.sac import HybridSAC
 
 NETWORKS = ("task_policy", "param_policy", "q", "q_target")
 
