@@ -5,6 +5,7 @@ import json
 import numpy as np
 import pytest
 
+from maple_rl.errors import UserError
 from maple_rl.prior import DirectMapping, PriorKnowledge, SequenceMapping, parse_sequence
 
 TASK = ["atomic", "reach", "grasp", "push", "open"]  # the original code's default order; "open" = release
@@ -44,11 +45,17 @@ def test_yaml_and_json_files(tmp_path):
     (tmp_path / "b.json").write_text(json.dumps(["grasp", "reach"]))
     assert parse_sequence(str(tmp_path / "a.yaml"), TASK).names == ("grasp", "reach", "open")
     assert parse_sequence(tmp_path / "b.json", TASK).names == ("grasp", "reach")
-    with pytest.raises(FileNotFoundError, match="missing.yaml"):
+    with pytest.raises(UserError, match="missing.yaml"):
         parse_sequence(str(tmp_path / "missing.yaml"), TASK)
     (tmp_path / "c.yaml").write_text("steps: [grasp]\n")
-    with pytest.raises(ValueError, match="sequence"):
+    with pytest.raises(UserError, match="sequence"):
         parse_sequence(tmp_path / "c.yaml", TASK)
+    (tmp_path / "d.yaml").write_text("sequence: [grasp, reach\n")
+    with pytest.raises(UserError, match=r"description file .*d\.yaml is not valid YAML: .*flow sequence"):
+        parse_sequence(tmp_path / "d.yaml", TASK)
+    (tmp_path / "e.json").write_text('["grasp",')
+    with pytest.raises(UserError, match=r"e\.json is not valid JSON"):
+        parse_sequence(tmp_path / "e.json", TASK)
 
 
 def test_errors_name_the_word_and_list_accepted_words():

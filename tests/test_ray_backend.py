@@ -20,11 +20,14 @@ from maple_rl.experiments.manifest import Manifest, read_manifest  # noqa: E402
 from maple_rl.experiments.sweep import SweepSpec, run_sweep  # noqa: E402
 
 SMOKE_EPOCHS = 2  # epochs of the smoke preset
-GOOD, BAD = ["16", "32"], "oops"  # "oops" is no int: parsing that run's overrides raises inside its trial
+# env.horizon values: a 100-step episode does not fit the smoke preset's 80-step warm-up, which the
+# config alone cannot tell (the sweep checks every run's config before it starts), so the trainer
+# refuses it inside its trial.
+GOOD, BAD = ["20", "40"], "100"
 # A relative path on purpose: trials must resolve it against the sweep command's directory.
 SPEC = SweepSpec(
     tasks=["toy_point"],
-    grid={"sac.hidden_size": [*GOOD, BAD]},
+    grid={"env.horizon": [*GOOD, BAD]},
     seeds=1,
     preset="smoke",
     fixed={"prior.file": "prior.json"},
@@ -34,7 +37,7 @@ CLI_ARGS = [
     "--tasks",
     "toy_point",
     "--grid",
-    f"sac.hidden_size={','.join([*GOOD, BAD])}",
+    f"env.horizon={','.join([*GOOD, BAD])}",
     "--seeds",
     "1",
     "--preset",
@@ -89,18 +92,20 @@ def tune_trials(sweep_dir: Path) -> list[tuple[str, str]]:
 def test_ray_trials_train_their_runs_and_record_the_failing_one(ray_sweep):
     base, manifest = ray_sweep
     sweep_dir = base / "sweep"
-    names = [f"toy_point__sac.hidden_size={value}__s0" for value in [*GOOD, BAD]]
+    names = [f"toy_point__env.horizon={value}__s0" for value in [*GOOD, BAD]]
     assert [run.name for run in manifest.runs] == names
     assert [run.state for run in manifest.runs] == ["done", "done", "failed"]
-    assert manifest.runs[2].error == f"ValueError: sac.hidden_size must be int, got '{BAD}'"
+    assert manifest.runs[2].error.startswith(
+        f"UserError: warmup_steps 80 is shorter than one episode (env.horizon {BAD}"
+    )
     assert read_manifest(sweep_dir).runs == manifest.runs  # what run_sweep returned is what is on disk
 
-    for run, hidden_size in zip(manifest.runs[:2], GOOD, strict=True):
+    for run, horizon in zip(manifest.runs[:2], GOOD, strict=True):
         run_dir = sweep_dir / run.dir
         assert run_dir.parent == sweep_dir / run.name  # the trainer's run directory inside the slot
         assert progress_epochs(run_dir) == list(range(SMOKE_EPOCHS))
         config = json.loads((run_dir / "config.json").read_text())
-        assert config["sac"]["hidden_size"] == int(hidden_size)
+        assert config["env"]["horizon"] == int(horizon)
         assert config["prior"]["file"] == "prior.json"  # found, although Tune runs trials elsewhere
         assert (run_dir / "checkpoints" / "latest.pt").is_file()
     assert sorted(tune_trials(sweep_dir)) == sorted(zip(names, ["done", "done", "failed"], strict=True))
@@ -114,7 +119,7 @@ def test_ray_rerun_skips_finished_runs_and_retries_only_the_failed_one(ray_sweep
 
     monkeypatch.chdir(base)
     assert main([*CLI_ARGS, "--out", str(sweep_dir)]) == 1  # the failing run still fails
-    assert f"failed: toy_point__sac.hidden_size={BAD}__s0: ValueError" in capsys.readouterr().out
+    assert f"failed: toy_point__env.horizon={BAD}__s0: UserError" in capsys.readouterr().out
 
     again = read_manifest(sweep_dir)
     assert [(run.state, run.dir, run.error) for run in again.runs] == [

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from maple_rl.errors import UserError
 from maple_rl.experiments.manifest import read_manifest
 from maple_rl.experiments.sweep import SweepSpec, expand_sweep, parse_grid, run_sweep
 
@@ -79,6 +80,20 @@ def test_grid_expansion_is_the_cartesian_product_with_readable_names():
 def test_bad_grid_arguments_say_what_to_fix(items, message):
     with pytest.raises(ValueError, match=message):
         parse_grid(items)
+
+
+@pytest.mark.parametrize(
+    "grid, fixed, message",
+    [
+        ({"sac.hidden_size": ["32", "oops"]}, {}, r"hidden_size=oops__s0: sac.hidden_size must be int"),
+        ({}, {"sac.gama": "0.9"}, r"unknown config field 'sac.gama'"),
+    ],
+)
+def test_a_bad_field_or_value_in_any_run_refuses_the_sweep_before_it_starts(tmp_path, grid, fixed, message):
+    spec = SweepSpec(tasks=["toy_point"], grid=grid, seeds=2, preset="smoke", fixed=fixed)
+    with pytest.raises(UserError, match=message):
+        run_sweep(spec, tmp_path / "sweep", run_fn=write_checkpointed_run)
+    assert not (tmp_path / "sweep").exists()  # no manifest, no run directory
 
 
 def test_manifest_records_done_and_failed_runs(tmp_path):

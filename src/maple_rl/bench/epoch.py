@@ -27,6 +27,7 @@ import tempfile
 import traceback
 from pathlib import Path
 
+from maple_rl.errors import UserError
 from maple_rl.learner import ReplayBuffer
 from maple_rl.learner.allocator import loaded_allocator
 from maple_rl.learner.precision import cpu_info
@@ -42,7 +43,7 @@ def run_epoch_bench(args: argparse.Namespace) -> dict:
     """Time one maple-preset epoch synchronously and pipelined, each in a fresh process."""
     scale = float(getattr(args, "scale", 1.0))
     if not 0.0 < scale <= 1.0:
-        raise ValueError(f"--scale must be in (0, 1], got {scale}")
+        raise UserError(f"--scale must be in (0, 1], got {scale}")
     settings = {"task": args.task, "device": args.device, "precision": args.precision, "seed": args.seed}
     sync = _in_fresh_process(settings, scale, False)
     pipelined = _in_fresh_process(settings, scale, True)

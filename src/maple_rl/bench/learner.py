@@ -16,6 +16,7 @@ import time
 import numpy as np
 import torch
 
+from maple_rl.errors import UserError
 from maple_rl.learner import HybridSAC, ReplayBuffer, SACConfig, UpdateNoise
 from maple_rl.learner.allocator import loaded_allocator
 from maple_rl.learner.precision import bf16_supported, cpu_info
@@ -37,9 +38,9 @@ def resolve_device(name: str) -> torch.device:
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     if name not in ("cpu", "cuda"):
-        raise ValueError(f"--device must be cpu, cuda or auto, got {name!r}")
+        raise UserError(f"--device must be cpu, cuda or auto, got {name!r}")
     if name == "cuda" and not torch.cuda.is_available():
-        raise ValueError("--device cuda: CUDA is not available on this machine (use cpu or auto)")
+        raise UserError("--device cuda: CUDA is not available on this machine (use cpu or auto)")
     return torch.device(name)
 
 
@@ -79,11 +80,11 @@ def timed_updates(
 def run_learner_bench(args: argparse.Namespace) -> dict:
     """Time args.updates updates of HybridSAC and of the fp32 reference; return the numbers."""
     if args.updates < 1:
-        raise ValueError(f"--updates must be at least 1, got {args.updates}")
+        raise UserError(f"--updates must be at least 1, got {args.updates}")
     device = resolve_device(args.device)
     torch.manual_seed(args.seed)
     if args.threads < 0:
-        raise ValueError(f"--threads must be 0 (auto) or a positive count, got {args.threads}")
+        raise UserError(f"--threads must be 0 (auto) or a positive count, got {args.threads}")
     # Both learners run with the same torch threads (one by default, as the original code was run).
     config = SACConfig(precision=args.precision, num_threads=resolve_threads(args.threads))
     agent = HybridSAC(OBS_DIM, NUM_PRIMITIVES, PARAM_DIM, config, device)

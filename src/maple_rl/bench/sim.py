@@ -10,6 +10,7 @@ import mujoco
 import numpy as np
 
 import maple_rl
+from maple_rl.errors import UserError
 from maple_rl.learner.precision import cpu_info
 from maple_rl.sim.env import PrimitiveEnv
 
@@ -73,7 +74,7 @@ def time_paths(
 def run_sim_bench(args: argparse.Namespace) -> dict:
     """Fast and reference paths on the same task and primitive sequence in one process, after warm-up."""
     if args.primitives < 1:
-        raise ValueError(f"--primitives must be at least 1, got {args.primitives}")
+        raise UserError(f"--primitives must be at least 1, got {args.primitives}")
     envs = {path: maple_rl.make(args.task, sim_path=path) for path in PATHS}
     try:
         time_paths(envs, random_actions(envs["fast"], WARMUP_PRIMITIVES, args.seed + 1), args.seed + 1)

@@ -12,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 
 import maple_rl
+from maple_rl.errors import UserError
 from maple_rl.sim.registry import GYM_IDS
 
 WARMUP_STEPS = 3  # per env: numba's cached kernels load and robosuite compiles on first use
@@ -49,12 +50,12 @@ def time_vector_env(envs: gym.vector.VectorEnv, steps: int, rng: np.random.Gener
 def run_vec_bench(args: argparse.Namespace) -> dict:
     """The same number of random primitives on one in-process env and on `args.envs` async sub-envs."""
     if args.envs < 2:
-        raise ValueError(f"--envs must be at least 2 (the baseline is one env), got {args.envs}")
+        raise UserError(f"--envs must be at least 2 (the baseline is one env), got {args.envs}")
     if args.primitives < args.envs:
-        raise ValueError(f"--primitives must be at least --envs ({args.envs}), got {args.primitives}")
+        raise UserError(f"--primitives must be at least --envs ({args.envs}), got {args.primitives}")
     gym_id = {task: gym_id for gym_id, task in GYM_IDS.items()}.get(args.task)
     if gym_id is None:
-        raise ValueError(f"task {args.task!r} has no gymnasium id; valid: {', '.join(GYM_IDS.values())}")
+        raise UserError(f"task {args.task!r} has no gymnasium id; valid: {', '.join(GYM_IDS.values())}")
     results = {}
     for name, num_envs, mode in (("single", 1, "sync"), ("async", args.envs, "async")):
         envs = gym.make_vec(gym_id, num_envs=num_envs, vectorization_mode=mode)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+from maple_rl.errors import UserError
 from maple_rl.prior.gesture_mapping import DEFAULT_MIN_FRAMES
 from maple_rl.prior.synthetic_demonstration import (
     DemoConfig,
@@ -70,7 +71,7 @@ def run_eval(args: argparse.Namespace) -> int:
 def run_demo(args: argparse.Namespace) -> int:
     """Act out the reference sequence, recognise it and print the recognised sequence and edit distance."""
     if args.episodes < 1:
-        raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+        raise UserError(f"--episodes must be >= 1, got {args.episodes}")
     reference = reference_from_task(args.task) if args.task else reference_from_sequence(args.sequence)
     config = DemoConfig(args.frames_per_step, args.noise, args.seed, args.episodes)
     result = gesture_demo(args.data, reference, config, args.model, args.table, args.min_frames, args.save)

@@ -1,23 +1,40 @@
-"""`maple-rl` entry point: one subcommand per module listed in SUBCOMMANDS."""
+"""The `maple-rl` command: builds the parser from the SUBCOMMANDS modules and runs the chosen one."""
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.metadata
 import os
 import sys
 
-# Each module defines `register(subparsers)`, which adds its parser and sets `func(args) -> int`.
+from maple_rl.errors import UserError
+
+DESCRIPTION = """\
+maple-rl trains MAPLE agents on robosuite 1.5 manipulation tasks: hybrid SAC over parameterized
+behaviour primitives (a task policy picks a primitive such as reach, grasp or push, a parameter
+policy its arguments, e.g. where to grasp), optionally guided by a human-given primitive sequence,
+typed or recognised from hand gestures. It also evaluates trained runs, runs multi-seed sweeps and
+reports on them, renders task scenes and records demonstrations.
+"""
+
+EPILOG = """\
+`maple-rl COMMAND --help` lists a command's options. Bad input (an unknown task, preset or config
+field, a malformed file) prints one line, `maple-rl: error: ...`, and exits with status 2.
+"""
+
+# Each module defines `register(subparsers)`, which adds its parser and sets `func(args) -> int`;
+# --help lists them in this order.
 SUBCOMMANDS = [
-    "maple_rl.cli.solve",
-    "maple_rl.cli.bench",
     "maple_rl.cli.train",
     "maple_rl.cli.eval",
     "maple_rl.cli.sweep",
     "maple_rl.cli.report",
-    "maple_rl.cli.gestures",
+    "maple_rl.cli.solve",
     "maple_rl.cli.render",
     "maple_rl.cli.demos",
+    "maple_rl.cli.gestures",
+    "maple_rl.cli.bench",
 ]
 
 
@@ -26,14 +43,24 @@ TCMALLOC = "libtcmalloc_minimal.so.4"
 LIBRARY_DIRS = ("/usr/lib/x86_64-linux-gnu", "/usr/lib/aarch64-linux-gnu", "/usr/lib64", "/usr/lib")
 
 
-class UserError(Exception):
-    """Bad input from the user: printed as one clear message, exit status 2."""
+def package_version() -> str:
+    """The version of the installed maple-rl package (its metadata)."""
+    try:
+        return importlib.metadata.version("maple-rl")
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown (not installed)"
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The top-level parser with every subcommand registered."""
-    parser = argparse.ArgumentParser(prog="maple-rl", description=__doc__)
-    subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    parser = argparse.ArgumentParser(
+        prog="maple-rl",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {package_version()}")
+    subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", title="commands")
     for name in SUBCOMMANDS:
         importlib.import_module(name).register(subparsers)
     return parser
@@ -66,8 +93,9 @@ def main(argv: list[str] | None = None) -> int:
     args.extra = extra
     try:
         return int(args.func(args) or 0)
-    except (UserError, ValueError, FileNotFoundError) as err:
-        print(f"maple-rl {args.command}: error: {err}", file=sys.stderr)
+    except UserError as err:  # bad input; anything else is a bug and keeps its traceback
+        message = " ".join(str(err).splitlines())
+        print(f"maple-rl: error: {message}", file=sys.stderr)
         return 2
 
 

@@ -6,6 +6,7 @@ import argparse
 import json
 
 import maple_rl
+from maple_rl.errors import UserError
 from maple_rl.sim.scripted import solve
 
 
@@ -23,7 +24,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the plan and print the summary."""
     if args.episodes < 1:
-        raise ValueError("--episodes must be at least 1")
+        raise UserError("--episodes must be at least 1")
     env = maple_rl.make(args.task, clutter=args.clutter)
     result = solve(env, args.episodes, args.seed)
     if args.json:

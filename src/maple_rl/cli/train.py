@@ -5,20 +5,29 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import textwrap
+
+from maple_rl.errors import UserError
+from maple_rl.training.config import config_fields
 
 EPILOG = """\
 Any config field can be overridden, as `--FIELD VALUE`, `--FIELD=VALUE` or `--set FIELD=VALUE`,
 with dotted names for nested fields, e.g. `--sac.gamma 0.95 --env.horizon 100 --set replay_size=1e5`.
-Fields: seed, epochs, budget_unit, warmup_steps, expl_steps_per_epoch, updates_per_epoch,
-eval_every, eval_steps, replay_size, checkpoint_every, torch_threads, device, save_replay,
-env.* (task, primitives, horizon, horizon_unit, reward_scale, affordance_penalty, affordance_formula,
-reward_multipliers, clutter, sim_path), sac.* (hidden_size, num_layers, lr, gamma, tau, batch_size,
-entropy_switch_epoch, task_entropy_initial, task_entropy_final, param_entropy_initial,
-param_entropy_final, precision, compile), prior.* (sequence, file, gestures, alpha_o, shaping,
-shaping_on, as_input).
+{fields}
 Presets and their values: docs/presets.md. Ctrl-C saves the last completed epoch; continue it with
 --resume RUN_DIR (optionally with a larger --epochs).
 """
+
+
+def fields_help() -> str:
+    """The config fields, from the config dataclasses: top-level ones, then `section.* (...)` per section."""
+    sections: dict[str, list[str]] = {}
+    for name in config_fields():
+        section, _, field = name.rpartition(".")
+        sections.setdefault(section, []).append(field)
+    top = sections.pop("")
+    parts = [*top, *(f"{section}.* ({', '.join(fields)})" for section, fields in sections.items())]
+    return textwrap.fill("Fields: " + ", ".join(parts) + ".", width=100, break_on_hyphens=False)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -26,7 +35,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "train",
         help="train MAPLE (hybrid SAC over primitives) on a task",
-        epilog=EPILOG,
+        epilog=EPILOG.format(fields=fields_help()),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--task", help="task name (default: the preset's, lift)")
@@ -72,7 +81,7 @@ def overrides_from_args(args: argparse.Namespace) -> dict[str, str]:
     for item in args.set:
         field, sep, value = item.partition("=")
         if not sep:
-            raise ValueError(f"--set expects FIELD=VALUE, got {item!r}")
+            raise UserError(f"--set expects FIELD=VALUE, got {item!r}")
         overrides[field.strip()] = value
     overrides.update(_field_pairs(getattr(args, "extra", [])))
     return overrides
@@ -84,11 +93,11 @@ def _field_pairs(extra: list[str]) -> dict[str, str]:
     while i < len(extra):
         token = extra[i]
         if not token.startswith("--"):
-            raise ValueError(f"unexpected argument {token!r}; overrides look like --sac.gamma 0.95")
+            raise UserError(f"unexpected argument {token!r}; overrides look like --sac.gamma 0.95")
         field, sep, value = token[2:].partition("=")
         if not sep:
             if i + 1 >= len(extra):
-                raise ValueError(f"--{field} needs a value")
+                raise UserError(f"--{field} needs a value")
             value = extra[i + 1]
             i += 1
         pairs[field] = value

@@ -24,6 +24,7 @@ import h5py
 import numpy as np
 
 import maple_rl
+from maple_rl.errors import UserError
 from maple_rl.sim.controller import CONTROL_FREQ
 from maple_rl.sim.env import ROBOT_KEYS, PrimitiveEnv
 from maple_rl.sim.wrappers import flatten_action
@@ -71,11 +72,11 @@ def _policy(run: str | Path, task: str) -> tuple[Any, dict[str, Any]]:
 
     cfg = read_run_config(Path(run))
     if cfg.env.task != task:
-        raise ValueError(f"the run {run} was trained on {cfg.env.task!r}, not {task!r}")
+        raise UserError(f"the run {run} was trained on {cfg.env.task!r}, not {task!r}")
     if any(getattr(cfg.prior, name) is not None for name in ("sequence", "file", "gestures")) and (
         cfg.prior.as_input
     ):
-        raise ValueError(f"the run {run} sees its prior as input; demos support runs without prior input")
+        raise UserError(f"the run {run} sees its prior as input; demos support runs without prior input")
     return maple_rl.load_agent(run), cfg.env.options()
 
 
@@ -141,13 +142,13 @@ def record_demos(
     summary says how many were written and tried.
     """
     if level not in LEVELS:
-        raise ValueError(f"unknown level {level!r}; valid: {', '.join(LEVELS)}")
+        raise UserError(f"unknown level {level!r}; valid: {', '.join(LEVELS)}")
     if episodes < 1:
-        raise ValueError(f"episodes must be a positive integer, got {episodes}")
+        raise UserError(f"episodes must be a positive integer, got {episodes}")
     if not 0.0 <= noise <= 2.0:
-        raise ValueError(f"noise is the std of the parameters' Gaussian noise, in [0, 2]; got {noise}")
+        raise UserError(f"noise is the std of the parameters' Gaussian noise, in [0, 2]; got {noise}")
     if policy is not None and noise:
-        raise ValueError("noise perturbs the scripted plan; leave it at 0 with a policy")
+        raise UserError("noise perturbs the scripted plan; leave it at 0 with a policy")
     agent, options = (None, {}) if policy is None else _policy(policy, task)
     options["clutter"] = clutter
     env = maple_rl.make(task, **options)

@@ -12,6 +12,7 @@ import os
 from multiprocessing.connection import wait
 from pathlib import Path
 
+from maple_rl.errors import UserError
 from maple_rl.experiments.manifest import RunEntry, read_manifest, set_state
 from maple_rl.experiments.runner import RunFn, execute_run
 
@@ -29,7 +30,7 @@ def run_locally(runs: list[RunEntry], sweep_dir: Path, preset: str, run_fn: RunF
         return
     cpus = available_cpus()
     if workers > len(cpus):
-        raise ValueError(f"--workers {workers} exceeds the {len(cpus)} CPUs this process may use")
+        raise UserError(f"--workers {workers} exceeds the {len(cpus)} CPUs this process may use")
     _run_pinned(runs, sweep_dir, preset, run_fn, cpus[:workers])
 
 

@@ -11,6 +11,8 @@ from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from maple_rl.errors import UserError
+
 STATES = ("pending", "running", "done", "failed")
 MANIFEST_NAME = "manifest.json"
 
@@ -47,7 +49,7 @@ def read_manifest(sweep_dir: str | os.PathLike) -> Manifest:
     """Load `SWEEP/manifest.json`."""
     path = manifest_path(sweep_dir)
     if not path.is_file():
-        raise FileNotFoundError(f"no sweep manifest at {path}")
+        raise UserError(f"no sweep manifest at {path}")
     data = json.loads(path.read_text())
     return Manifest(preset=data.get("preset", ""), runs=[RunEntry(**run) for run in data["runs"]])
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from maple_rl.errors import UserError
 from maple_rl.experiments.manifest import RunEntry, read_manifest, set_state
 from maple_rl.experiments.runner import RunFn, execute_run
 
@@ -14,7 +15,7 @@ def run_with_ray(runs: list[RunEntry], sweep_dir: Path, preset: str, run_fn: Run
     try:
         from ray import tune
     except ImportError:
-        raise ValueError("the ray backend needs Ray Tune: install with pip install maple-rl[ray]") from None
+        raise UserError("the ray backend needs Ray Tune: install with pip install maple-rl[ray]") from None
     if not runs:
         return
     by_name = {run.name: run for run in runs}

@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from maple_rl.errors import UserError
 from maple_rl.experiments.grouping import TASK_FIELD, RunGroup, group_runs
 from maple_rl.experiments.plots import (
     PRIMITIVE_ORDER,
@@ -70,7 +71,7 @@ def parse_epochs(text: str | None) -> list[int] | None:
     try:
         return [int(part) for part in text.split(",") if part.strip()]
     except ValueError:
-        raise ValueError(
+        raise UserError(
             f"--epochs takes comma-separated epoch numbers such as 100,2000, got {text!r}"
         ) from None
 
@@ -152,11 +153,11 @@ def build_report(
     `threshold`: the success rate (%) whose first evaluation the sample-efficiency table reports.
     """
     if not 0.0 < threshold <= 100.0:
-        raise ValueError(f"--threshold must be a success rate in (0, 100] %, got {threshold}")
+        raise UserError(f"--threshold must be a success rate in (0, 100] %, got {threshold}")
     if final_window < 1:
-        raise ValueError(f"--final-window must be at least 1, got {final_window}")
+        raise UserError(f"--final-window must be at least 1, got {final_window}")
     if until is not None and until < 0:
-        raise ValueError(f"--until must be an epoch (>= 0), got {until}")
+        raise UserError(f"--until must be an epoch (>= 0), got {until}")
     runs = load_runs(paths)
     if until is not None:
         runs = [until_epoch(run, until) for run in runs]

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from maple_rl.errors import UserError
 from maple_rl.experiments.manifest import manifest_path, read_manifest
 from maple_rl.experiments.runner import slot_run_dirs
 
@@ -78,7 +79,7 @@ def read_progress(path: Path) -> dict[str, np.ndarray]:
     with open(path, newline="") as handle:
         rows = list(csv.DictReader(handle))
     if not rows:
-        raise ValueError(f"{path} has no rows yet; wait for the run's first epoch")
+        raise UserError(f"{path} has no rows yet; wait for the run's first epoch")
     columns = {}
     for column in rows[0]:
         columns[column] = np.array([_number(row[column]) for row in rows], dtype=float)
@@ -97,7 +98,7 @@ def load_run(path: str | os.PathLike) -> RunData:
     path = Path(path)
     for required in ("config.json", "progress.csv"):
         if not (path / required).is_file():
-            raise FileNotFoundError(f"{path} is not a run directory: it has no {required}")
+            raise UserError(f"{path} is not a run directory: it has no {required}")
     config = flatten_config(json.loads((path / "config.json").read_text()))
     eval_epochs = sorted(
         int(match.group(1))
@@ -130,11 +131,11 @@ def load_runs(paths: Sequence[str | os.PathLike]) -> list[RunData]:
     found: dict[Path, None] = {}
     for path in map(Path, paths):
         if not path.is_dir():
-            raise FileNotFoundError(f"{path} is not a directory (give sweep or run directories)")
+            raise UserError(f"{path} is not a directory (give sweep or run directories)")
         for run_dir in find_run_dirs(path):
             found[run_dir.resolve()] = None
     if not found:
-        raise ValueError(
+        raise UserError(
             f"no runs (directories with config.json and progress.csv) in {', '.join(map(str, paths))}"
         )
     return [load_run(run_dir) for run_dir in found]

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from maple_rl.errors import UserError
 from maple_rl.experiments.local_backend import run_locally
 from maple_rl.experiments.manifest import Manifest, RunEntry, manifest_path, read_manifest, write_manifest
 from maple_rl.experiments.ray_backend import run_with_ray
@@ -39,7 +40,7 @@ def parse_assignment(text: str) -> tuple[str, str]:
     """Split `field=value` (the form of --set and --grid arguments)."""
     name, sep, value = text.partition("=")
     if not sep or not name.strip() or not value.strip():
-        raise ValueError(f"expected field=value, got {text!r} (e.g. sac.hidden_size=256)")
+        raise UserError(f"expected field=value, got {text!r} (e.g. sac.hidden_size=256)")
     return name.strip(), value.strip()
 
 
@@ -49,9 +50,9 @@ def parse_grid(items: Sequence[str]) -> dict[str, list[str]]:
     for item in items:
         name, values = parse_assignment(item)
         if name in (TASK_FIELD, SEED_FIELD):
-            raise ValueError(f"do not put {name} in --grid; use --tasks and --seeds")
+            raise UserError(f"do not put {name} in --grid; use --tasks and --seeds")
         if name in grid:
-            raise ValueError(f"--grid field {name} given twice; list all its values once: {name}=a,b,c")
+            raise UserError(f"--grid field {name} given twice; list all its values once: {name}=a,b,c")
         grid[name] = [value.strip() for value in values.split(",") if value.strip()]
     return grid
 
@@ -66,12 +67,12 @@ def run_name(task: str, grid_values: dict[str, str], seed: int) -> str:
 def expand_sweep(spec: SweepSpec) -> list[RunEntry]:
     """All runs of the sweep, tasks outermost and seeds innermost."""
     if not spec.tasks:
-        raise ValueError("a sweep needs at least one task (--tasks lift stack ...)")
+        raise UserError("a sweep needs at least one task (--tasks lift stack ...)")
     if spec.seeds < 1:
-        raise ValueError(f"--seeds must be at least 1, got {spec.seeds}")
+        raise UserError(f"--seeds must be at least 1, got {spec.seeds}")
     for name in spec.fixed:
         if name in spec.grid or name in (TASK_FIELD, SEED_FIELD):
-            raise ValueError(f"--set {name} conflicts with the swept fields; set it in one place only")
+            raise UserError(f"--set {name} conflicts with the swept fields; set it in one place only")
     names = list(spec.grid)
     runs = []
     for task in spec.tasks:
@@ -84,13 +85,26 @@ def expand_sweep(spec: SweepSpec) -> list[RunEntry]:
     return runs
 
 
+def check_run_configs(preset: str, runs: Sequence[RunEntry]) -> None:
+    """Build every run's config from the preset and its overrides: a bad field or value is refused
+    here, before any run starts, naming the run."""
+    from maple_rl.training.config import apply_overrides, load_preset  # deferred: imports torch
+
+    for run in runs:
+        try:
+            apply_overrides(load_preset(preset), run.overrides)
+        except UserError as err:
+            raise UserError(f"run {run.name}: {err}") from None
+
+
 def prepare_manifest(sweep_dir: Path, spec: SweepSpec) -> tuple[Manifest, list[RunEntry]]:
     """Create or extend the sweep's manifest; return it and this invocation's runs (with their states)."""
     requested = expand_sweep(spec)
+    check_run_configs(spec.preset, requested)
     if manifest_path(sweep_dir).is_file():
         manifest = read_manifest(sweep_dir)
         if manifest.preset != spec.preset:
-            raise ValueError(
+            raise UserError(
                 f"{sweep_dir} was started with --preset {manifest.preset}; use that preset or a new --out"
             )
     else:
@@ -100,7 +114,7 @@ def prepare_manifest(sweep_dir: Path, spec: SweepSpec) -> tuple[Manifest, list[R
         if run.name not in known:
             manifest.runs.append(run)
         elif known[run.name].overrides != run.overrides:
-            raise ValueError(
+            raise UserError(
                 f"run {run.name} in {sweep_dir} has other overrides ({known[run.name].overrides}); "
                 "use the same --set values or a new --out"
             )
@@ -118,9 +132,9 @@ def run_sweep(
 ) -> Manifest:
     """Run every unfinished run of the sweep into `out`; return the final manifest."""
     if backend not in BACKENDS:
-        raise ValueError(f"unknown backend {backend!r}; valid backends: {', '.join(BACKENDS)}")
+        raise UserError(f"unknown backend {backend!r}; valid backends: {', '.join(BACKENDS)}")
     if workers < 1:
-        raise ValueError(f"--workers must be at least 1, got {workers}")
+        raise UserError(f"--workers must be at least 1, got {workers}")
     # Absolute, because workers (Ray trials especially) run with another working directory.
     sweep_dir = Path(out).resolve()
     _, runs = prepare_manifest(sweep_dir, spec)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from maple_rl.errors import UserError
+
 PRECISIONS = ("auto", "bf16", "fp32")
 
 
@@ -34,16 +36,16 @@ class SACConfig:
 
     def __post_init__(self) -> None:
         if self.precision not in PRECISIONS:
-            raise ValueError(f"sac.precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
+            raise UserError(f"sac.precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
         for name in ("hidden_size", "num_layers", "batch_size"):
             if getattr(self, name) < 1:
-                raise ValueError(f"sac.{name} must be a positive integer, got {getattr(self, name)}")
+                raise UserError(f"sac.{name} must be a positive integer, got {getattr(self, name)}")
         if not 0.0 < self.tau <= 1.0:
-            raise ValueError(f"sac.tau must be in (0, 1], got {self.tau}")
+            raise UserError(f"sac.tau must be in (0, 1], got {self.tau}")
         if not 0.0 <= self.gamma <= 1.0:
-            raise ValueError(f"sac.gamma must be in [0, 1], got {self.gamma}")
+            raise UserError(f"sac.gamma must be in [0, 1], got {self.gamma}")
         if self.lr <= 0.0:
-            raise ValueError(f"sac.lr must be positive, got {self.lr}")
+            raise UserError(f"sac.lr must be positive, got {self.lr}")
 
 
 def entropy_targets(

@@ -8,6 +8,8 @@ import platform
 
 import torch
 
+from maple_rl.errors import UserError
+
 # CPU flags of bf16 matrix units (AMX on Sapphire Rapids and later, AVX512-BF16 on Cooper Lake and later).
 BF16_CPU_FLAGS = ("amx_bf16", "avx512_bf16")
 # The instruction sets reported with every measurement, fastest first (the first one the CPU has).
@@ -70,9 +72,9 @@ def use_bf16(precision: str, device: torch.device) -> bool:
     if precision == "bf16":
         if not bf16_supported(device):
             where = f"this CPU ({_cpuinfo()[0]}, {cpu_isa()})" if device.type == "cpu" else str(device)
-            raise ValueError(
+            raise UserError(
                 f"sac.precision 'bf16' needs bf16 hardware (AMX-BF16 or AVX512-BF16 on a CPU, or a GPU "
                 f"with bf16), and {where} has none; use 'auto' (fp32 here) or 'fp32'"
             )
         return True
-    raise ValueError(f"precision must be 'auto', 'bf16' or 'fp32', got {precision!r}")
+    raise UserError(f"precision must be 'auto', 'bf16' or 'fp32', got {precision!r}")

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from maple_rl.errors import UserError
 from maple_rl.prior.gesture_data import NUM_FEATURES
 
 DEMONSTRATION_SUFFIXES = (".npz", ".npy")
@@ -35,7 +36,7 @@ def save_demonstration(
     """Write a demonstration .npz file (see the module docstring for its keys)."""
     path = Path(path).expanduser()
     if path.suffix.lower() != ".npz":
-        raise ValueError(f"a demonstration file is written as .npz, got {path}")
+        raise UserError(f"a demonstration file is written as .npz, got {path}")
     arrays: dict[str, np.ndarray] = {"frames": _checked_frames(frames, path)}
     if min_frames is not None:
         arrays["min_frames"] = np.array(min_frames, dtype=np.int64)
@@ -50,14 +51,14 @@ def load_demonstration(path: str | Path) -> Demonstration:
     """Read a demonstration from .npz (keys above) or .npy (the frames alone)."""
     path = Path(path).expanduser()
     if path.suffix.lower() not in DEMONSTRATION_SUFFIXES:
-        raise ValueError(f"a gesture demonstration file ends in .npz or .npy, got {path}")
+        raise UserError(f"a gesture demonstration file ends in .npz or .npy, got {path}")
     if not path.is_file():
-        raise FileNotFoundError(f"gesture demonstration {path} does not exist")
+        raise UserError(f"gesture demonstration {path} does not exist")
     if path.suffix.lower() == ".npy":
         return Demonstration(_checked_frames(np.load(path), path))
     with np.load(path) as arrays:
         if "frames" not in arrays:
-            raise ValueError(f"gesture demonstration {path} has no 'frames' array")
+            raise UserError(f"gesture demonstration {path} has no 'frames' array")
         return Demonstration(
             frames=_checked_frames(arrays["frames"], path),
             min_frames=int(arrays["min_frames"]) if "min_frames" in arrays else None,
@@ -68,7 +69,7 @@ def load_demonstration(path: str | Path) -> Demonstration:
 def _checked_frames(frames: np.ndarray, path: Path) -> np.ndarray:
     frames = np.asarray(frames, dtype=np.float32)
     if frames.ndim != 2 or frames.shape[1] != NUM_FEATURES or len(frames) == 0:
-        raise ValueError(
+        raise UserError(
             f"gesture demonstration {path}: frames must be T x {NUM_FEATURES}, got {frames.shape}"
         )
     return frames

@@ -10,6 +10,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from maple_rl.errors import UserError
 from maple_rl.prior.gesture_data import NUM_FEATURES, GestureDataset
 
 DEFAULT_MODEL_PATH = (
@@ -90,7 +91,7 @@ class GestureClassifier:
         """Read a classifier written by `save`."""
         path = Path(path).expanduser()
         if not path.is_file():
-            raise FileNotFoundError(
+            raise UserError(
                 f"no gesture model at {path}; train one with `maple-rl gestures eval --data PATH`"
             )
         saved = torch.load(path, map_location="cpu", weights_only=True)
@@ -134,7 +135,7 @@ def load_or_train_classifier(
     if model_path.is_file() and not retrain:
         classifier = GestureClassifier.load(model_path)
         if classifier.class_names != dataset.class_names:
-            raise ValueError(f"the model at {model_path} knows other gestures; pass --retrain")
+            raise UserError(f"the model at {model_path} knows other gestures; pass --retrain")
         return classifier, False
     classifier = train_gesture_classifier(dataset)
     classifier.save(model_path)

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
+from maple_rl.errors import UserError
+
 # Label index -> gesture name, in the order the data's README gives.
 GESTURE_NAMES = ("grab", "pinch", "point", "two", "three", "four", "five", "thumbsup")
 NUM_FEATURES = 57
@@ -34,18 +36,16 @@ def load_gesture_data(path: str | Path) -> GestureDataset:
     if path.is_dir():
         path = path / DATA_FILE_NAME
     if not path.is_file():
-        raise FileNotFoundError(
-            f"gesture data {path} does not exist; pass --data DIR_OR_FILE ({DATA_FILE_NAME})"
-        )
+        raise UserError(f"gesture data {path} does not exist; pass --data DIR_OR_FILE ({DATA_FILE_NAME})")
     with np.load(path) as arrays:
         missing = [key for key in ("X_train", "y_train", "X_test", "y_test") if key not in arrays]
         if missing:
-            raise ValueError(f"gesture data {path} lacks the arrays {missing}")
+            raise UserError(f"gesture data {path} lacks the arrays {missing}")
         data = {key: arrays[key] for key in ("X_train", "y_train", "X_test", "y_test")}
     for split in ("train", "test"):
         frames = data[f"X_{split}"]
         if frames.ndim != 2 or frames.shape[1] != NUM_FEATURES:
-            raise ValueError(f"gesture data {path}: X_{split} must be N x {NUM_FEATURES}, got {frames.shape}")
+            raise UserError(f"gesture data {path}: X_{split} must be N x {NUM_FEATURES}, got {frames.shape}")
     return GestureDataset(
         X_train=data["X_train"].astype(np.float32),
         y_train=data["y_train"].astype(np.int64),

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from maple_rl.errors import UserError
 from maple_rl.prior.demonstration_file import load_demonstration
 from maple_rl.prior.gesture_table import load_gesture_table
 from maple_rl.prior.segmentation import segment_predictions
@@ -47,7 +48,7 @@ class GestureMapping:
         gestures = self.recognise(frames)
         words = [self.table[gesture] for gesture in gestures if self.table.get(gesture) is not None]
         if not words:
-            raise ValueError(
+            raise UserError(
                 f"no gesture that stands for a primitive was held for {self.min_frames} frames "
                 f"(recognised: {gestures or 'nothing'})"
             )

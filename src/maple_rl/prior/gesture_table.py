@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
+from maple_rl.errors import UserError
 from maple_rl.prior.gesture_data import GESTURE_NAMES
+from maple_rl.prior.sequence import read_data_file
 
 # Gesture -> primitive word (resolved through the synonym table) or None (the gesture adds no step: a
 # separator, e.g. to demonstrate the same primitive twice in a row).
@@ -28,21 +29,16 @@ def load_gesture_table(path: str | Path | None = None) -> dict[str, str | None]:
         return table
     path = Path(path).expanduser()
     if not path.is_file():
-        raise FileNotFoundError(f"gesture table {path} does not exist")
-    if path.suffix.lower() == ".json":
-        content = json.loads(path.read_text())
-    else:
-        import yaml  # deferred: only table files need it
-
-        content = yaml.safe_load(path.read_text())
+        raise UserError(f"gesture table {path} does not exist")
+    content = read_data_file(path, "gesture table")
     if not isinstance(content, dict):
-        raise ValueError(f"gesture table {path} must be a mapping gesture: primitive word (or null)")
+        raise UserError(f"gesture table {path} must be a mapping gesture: primitive word (or null)")
     for gesture, word in content.items():
         if gesture not in GESTURE_NAMES:
-            raise ValueError(
+            raise UserError(
                 f"gesture table {path}: unknown gesture {gesture!r}; gestures: {', '.join(GESTURE_NAMES)}"
             )
         if word is not None and not isinstance(word, str):
-            raise ValueError(f"gesture table {path}: {gesture!r} must map to a primitive word or null")
+            raise UserError(f"gesture table {path}: {gesture!r} must map to a primitive word or null")
         table[gesture] = word
     return table

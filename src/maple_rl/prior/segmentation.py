@@ -5,6 +5,8 @@ from __future__ import annotations
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
 
+from maple_rl.errors import UserError
+
 
 @dataclass(frozen=True)
 class Segment:
@@ -19,7 +21,7 @@ def segment_predictions(labels: Sequence[Hashable], min_frames: int) -> list[Seg
     """Runs held >= `min_frames` frames become segments; shorter flickers are dropped, and same-label
     segments that only a dropped flicker separated merge into one (spanning the flicker)."""
     if min_frames < 1:
-        raise ValueError(f"min_frames must be >= 1, got {min_frames}")
+        raise UserError(f"min_frames must be >= 1, got {min_frames}")
     runs: list[Segment] = []
     for index, label in enumerate(labels):
         if runs and runs[-1].label == label and runs[-1].start + runs[-1].length == index:

@@ -7,10 +7,11 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from maple_rl.errors import UserError
 from maple_rl.prior.vocabulary import canonical_primitive, normalize_word, vocabulary_words
 
 Description = str | Path | Sequence[str]
@@ -29,7 +30,7 @@ class PrimitiveSequence:
     def __post_init__(self) -> None:
         unknown = [name for name in self.names if name not in self.primitive_names]
         if unknown:
-            raise ValueError(f"primitives {unknown} are not among the task's {list(self.primitive_names)}")
+            raise UserError(f"primitives {unknown} are not among the task's {list(self.primitive_names)}")
         matrix = np.zeros((len(self.primitive_names), len(self.names)), dtype=np.float32)
         matrix[self.indices, np.arange(len(self.names))] = 1.0
         object.__setattr__(self, "matrix", matrix)
@@ -57,7 +58,7 @@ class DirectMapping:
 
     def __init__(self, primitive_names: Sequence[str]) -> None:
         if not primitive_names:
-            raise ValueError("the task has no primitives to map a description onto")
+            raise UserError("the task has no primitives to map a description onto")
         self.primitive_names = tuple(primitive_names)
         self._task_words = {normalize_word(name): name for name in self.primitive_names}
 
@@ -65,22 +66,22 @@ class DirectMapping:
         """Map words such as "grasp, reach, release" (string, list, or YAML/JSON file) to a sequence."""
         words = self._split(read_description_words(description))
         if not words:
-            raise ValueError(f"the description is empty; give primitive words such as: {self._accepted()}")
+            raise UserError(f"the description is empty; give primitive words such as: {self._accepted()}")
         return PrimitiveSequence(tuple(self.primitive_for(word) for word in words), self.primitive_names)
 
     def primitive_for(self, word: str) -> str:
-        """The task primitive one word names; ValueError listing the accepted words if there is none."""
+        """The task primitive one word names; a UserError listing the accepted words if there is none."""
         normalized = normalize_word(word)
         if normalized in self._task_words:
             return self._task_words[normalized]
         canonical = canonical_primitive(normalized)
         if canonical is None:
-            raise ValueError(f"unknown primitive word {word!r}; accepted words: {self._accepted()}")
+            raise UserError(f"unknown primitive word {word!r}; accepted words: {self._accepted()}")
         candidates = [name for name in self.primitive_names if canonical_primitive(name) == canonical]
         if len(candidates) > 1:
             candidates = [name for name in candidates if normalize_word(name) == canonical]
         if len(candidates) != 1:
-            raise ValueError(
+            raise UserError(
                 f"{word!r} means the {canonical!r} primitive, which this task does not have "
                 f"(its primitives: {', '.join(self.primitive_names)}); accepted words: {self._accepted()}"
             )
@@ -127,33 +128,40 @@ def read_description_words(description: Description) -> list[str]:
         return [description]
     if isinstance(description, Sequence) and all(isinstance(word, str) for word in description):
         return list(description)
-    raise ValueError(
+    raise UserError(
         f"a description is a string, a list of words or a YAML/JSON file, not {type(description).__name__}"
     )
+
+
+def read_data_file(path: Path, what: str) -> Any:
+    """The content of a JSON (.json) or YAML file; a malformed file is a UserError naming it as `what`."""
+    import yaml  # deferred: only prior and gesture-table files need it
+
+    is_json = path.suffix.lower() == ".json"
+    try:
+        text = path.read_text()
+        return json.loads(text) if is_json else yaml.safe_load(text)
+    except (UnicodeDecodeError, json.JSONDecodeError, yaml.YAMLError) as err:
+        message = " ".join(str(err).split())  # YAML errors span lines
+        raise UserError(f"{what} {path} is not valid {'JSON' if is_json else 'YAML'}: {message}") from None
 
 
 def read_description_file(path: Path) -> list[str]:
     """Words from a YAML/JSON file holding a list of words or a mapping with key `sequence`."""
     if not path.is_file():
-        raise FileNotFoundError(f"description file {path} does not exist")
+        raise UserError(f"description file {path} does not exist")
     if path.suffix.lower() not in DESCRIPTION_FILE_SUFFIXES:
-        raise ValueError(f"description file {path} must end in {', '.join(DESCRIPTION_FILE_SUFFIXES)}")
-    text = path.read_text()
-    if path.suffix.lower() == ".json":
-        content = json.loads(text)
-    else:
-        import yaml  # deferred: only description files need it
-
-        content = yaml.safe_load(text)
+        raise UserError(f"description file {path} must end in {', '.join(DESCRIPTION_FILE_SUFFIXES)}")
+    content = read_data_file(path, "description file")
     if isinstance(content, dict):
         if "sequence" not in content:
-            raise ValueError(f"description file {path} is a mapping without the key 'sequence'")
+            raise UserError(f"description file {path} is a mapping without the key 'sequence'")
         content = content["sequence"]
     if isinstance(content, str):
         return [content]
     if isinstance(content, list) and all(isinstance(word, str) for word in content):
         return content
-    raise ValueError(f"description file {path} must hold a list of primitive words (or 'sequence: [...]')")
+    raise UserError(f"description file {path} must hold a list of primitive words (or 'sequence: [...]')")
 
 
 def parse_sequence(description: Description, primitive_names: Sequence[str]) -> PrimitiveSequence:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from maple_rl.errors import UserError
 from maple_rl.prior.demonstration_file import save_demonstration
 from maple_rl.prior.edit_distance import edit_distance
 from maple_rl.prior.gesture_data import GestureDataset, load_gesture_data
@@ -46,15 +47,15 @@ def reference_from_task(task: str) -> list[str]:
     try:
         from maple_rl.sim.tasks import reference_sequence
     except ImportError:
-        raise ValueError(
+        raise UserError(
             "maple_rl.sim.tasks.reference_sequence is not available; pass --sequence instead of --task"
         ) from None
     try:
         reference = list(reference_sequence(task))
     except (KeyError, NotImplementedError) as err:
-        raise ValueError(f"task {task!r} has no scripted plan ({err}); pass --sequence instead") from None
+        raise UserError(f"task {task!r} has no scripted plan ({err}); pass --sequence instead") from None
     if not reference:
-        raise ValueError(f"task {task!r} has no scripted plan; pass --sequence instead")
+        raise UserError(f"task {task!r} has no scripted plan; pass --sequence instead")
     return reference
 
 
@@ -80,7 +81,7 @@ def gestures_for_sequence(
             continue
     missing = [name for name in reference if name not in gesture_of]
     if missing:
-        raise ValueError(f"no gesture in the gesture table stands for {missing}; table: {table}")
+        raise UserError(f"no gesture in the gesture table stands for {missing}; table: {table}")
     return [gesture_of[name] for name in reference]
 
 
@@ -94,9 +95,9 @@ def build_demonstration(
     """Frames acting out `gestures` from the TEST split, `noise` of them replaced by other gestures' frames;
     also the true class index of every frame."""
     if frames_per_step < 1:
-        raise ValueError(f"frames per step must be >= 1, got {frames_per_step}")
+        raise UserError(f"frames per step must be >= 1, got {frames_per_step}")
     if not 0.0 <= noise <= 1.0:
-        raise ValueError(f"noise is a fraction of frames in [0, 1], got {noise}")
+        raise UserError(f"noise is a fraction of frames in [0, 1], got {noise}")
     num_classes = len(dataset.class_names)
     steps, truth = [], []
     for gesture in gestures:

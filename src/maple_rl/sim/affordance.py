@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from maple_rl.errors import UserError
+
 FORMULAS = ("maple", "thesis")
 TANH_SCALE = 10.0  # the original's aff_tanh_scaling
 
@@ -36,4 +38,4 @@ def affordance_score(
         tau = float(np.max(threshold))
         gap = float(np.min(np.linalg.norm(np.asarray(keypoints) - point, axis=1))) - tau
         return 1.0 - float(np.tanh(max(gap, 0.0))), gap <= 0.0
-    raise ValueError(f"unknown affordance formula {formula!r}; valid: {', '.join(FORMULAS)}")
+    raise UserError(f"unknown affordance formula {formula!r}; valid: {', '.join(FORMULAS)}")

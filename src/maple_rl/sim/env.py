@@ -8,6 +8,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from maple_rl.errors import UserError
 from maple_rl.sim.affordance import FORMULAS, affordance_score
 from maple_rl.sim.controller import CONTROL_FREQ, Command, limited_yaw, yaw_of, yaw_osc_config
 from maple_rl.sim.fast_path import FastPath
@@ -27,7 +28,7 @@ ROBOT_KEYS = ("robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos", "robot
 
 def _choice(name: str, value: str, valid: tuple[str, ...]) -> str:
     if value not in valid:
-        raise ValueError(f"unknown {name} {value!r}; valid: {', '.join(valid)}")
+        raise UserError(f"unknown {name} {value!r}; valid: {', '.join(valid)}")
     return value
 
 
@@ -75,9 +76,9 @@ class PrimitiveEnv(gym.Env):
         self.clutter = _choice("clutter level", clutter, CLUTTER_LEVELS)
         self.sim_path = _choice("sim path", sim_path, SIM_PATHS)
         if render_mode not in (None, *self.metadata["render_modes"]):
-            raise ValueError(f"unknown render_mode {render_mode!r}; valid: None, 'rgb_array'")
+            raise UserError(f"unknown render_mode {render_mode!r}; valid: None, 'rgb_array'")
         if int(image_size) < 1:
-            raise ValueError(f"image_size must be a positive number of pixels, got {image_size}")
+            raise UserError(f"image_size must be a positive number of pixels, got {image_size}")
         self.camera = camera
         self.image_size = int(image_size)
         # `render=True` is the older spelling of render_mode="rgb_array".
@@ -110,7 +111,7 @@ class PrimitiveEnv(gym.Env):
         )
         task.configure_scene(self.sim_env)
         if self.render_mode is not None and camera not in self.sim_env.sim.model.camera_names:
-            raise ValueError(
+            raise UserError(
                 f"unknown camera {camera!r}; valid: {', '.join(self.sim_env.sim.model.camera_names)}"
             )
         self._robot = self.sim_env.robots[0]

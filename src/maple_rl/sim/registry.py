@@ -7,6 +7,7 @@ from typing import Any
 
 import gymnasium as gym
 
+from maple_rl.errors import UserError
 from maple_rl.sim.wrappers import FlatActionWrapper
 
 _FACTORIES: dict[str, Callable[..., gym.Env]] = {}
@@ -46,7 +47,7 @@ def make(task: str, flat_action: bool = False, **options: Any) -> gym.Env:
     try:
         factory = _FACTORIES[task]
     except KeyError:
-        raise ValueError(f"unknown task {task!r}; valid tasks: {', '.join(sorted(_FACTORIES))}") from None
+        raise UserError(f"unknown task {task!r}; valid tasks: {', '.join(sorted(_FACTORIES))}") from None
     env = factory(**options)
     return FlatActionWrapper(env) if flat_action else env
 

@@ -17,6 +17,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from maple_rl.errors import UserError
+
 PRIMITIVE_NAMES = ("move", "press")
 PARAM_DIM = 2
 GOAL_TOLERANCE = 0.15  # press succeeds within this distance of the goal
@@ -46,7 +48,7 @@ class ToyPointEnv(gym.Env):
         self.primitive_names = list(primitives) if primitives is not None else list(PRIMITIVE_NAMES)
         unknown = [name for name in self.primitive_names if name not in PRIMITIVE_NAMES]
         if unknown or not self.primitive_names or len(set(self.primitive_names)) != len(self.primitive_names):
-            raise ValueError(
+            raise UserError(
                 f"toy_point primitives must be distinct names from {list(PRIMITIVE_NAMES)}, "
                 f"got {self.primitive_names}"
             )
@@ -56,9 +58,9 @@ class ToyPointEnv(gym.Env):
         _check_choice("clutter", clutter, ("none",), why="toy_point has no objects to clutter")
         _check_choice("sim_path", sim_path, ("fast", "robosuite"))
         if render:
-            raise ValueError("toy_point cannot render; pass render=False")
+            raise UserError("toy_point cannot render; pass render=False")
         if int(horizon) < 1:
-            raise ValueError(f"horizon must be a positive integer, got {horizon}")
+            raise UserError(f"horizon must be a positive integer, got {horizon}")
         self.horizon = int(horizon)
         self.horizon_unit = horizon_unit
         self.reward_scale = float(reward_scale)
@@ -146,7 +148,7 @@ class ToyPointEnv(gym.Env):
 def _check_choice(option: str, value: str, valid: tuple[str, ...], why: str = "") -> None:
     if value not in valid:
         reason = f" ({why})" if why else ""
-        raise ValueError(f"{option} must be one of {', '.join(valid)}{reason}; got {value!r}")
+        raise UserError(f"{option} must be one of {', '.join(valid)}{reason}; got {value!r}")
 
 
 def make_toy_point(**options: Any) -> ToyPointEnv:

@@ -9,6 +9,8 @@ from typing import Any
 
 import torch
 
+from maple_rl.errors import UserError
+
 CHECKPOINT_FORMAT = "maple-rl-checkpoint"
 CHECKPOINT_VERSION = 1
 REQUIRED_KEYS = ("epoch", "agent", "rng", "counters", "dims")
@@ -31,25 +33,25 @@ def save_checkpoint(path: Path, state: dict[str, Any]) -> None:
 
 
 def load_checkpoint(path: Path) -> dict[str, Any]:
-    """The state saved by save_checkpoint; ValueError if the file is corrupt or something else."""
+    """The state saved by save_checkpoint; a UserError naming the file if it is missing or corrupt."""
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"checkpoint {path} does not exist")
+        raise UserError(f"checkpoint {path} does not exist")
     try:
         # weights_only=False: the file holds numpy RNG states and replay arrays; only load your own runs.
         state = torch.load(path, map_location="cpu", weights_only=False)
     except Exception as err:  # torch raises many kinds for damaged files (pickle, zip, EOF, runtime)
-        raise ValueError(f"checkpoint {path} is corrupt or not a maple-rl checkpoint: {err}") from None
+        raise UserError(f"checkpoint {path} is corrupt or not a maple-rl checkpoint: {err}") from None
     if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"checkpoint {path} is corrupt or not a maple-rl checkpoint: no maple-rl format tag")
+        raise UserError(f"checkpoint {path} is corrupt or not a maple-rl checkpoint: no maple-rl format tag")
     if state.get("version") != CHECKPOINT_VERSION:
-        raise ValueError(
+        raise UserError(
             f"checkpoint {path} has format version {state.get('version')}, this maple-rl reads "
             f"version {CHECKPOINT_VERSION}"
         )
     missing = [key for key in REQUIRED_KEYS if key not in state]
     if missing:
-        raise ValueError(f"checkpoint {path} is corrupt or not a maple-rl checkpoint: missing {missing}")
+        raise UserError(f"checkpoint {path} is corrupt or not a maple-rl checkpoint: missing {missing}")
     return state
 
 
@@ -62,5 +64,5 @@ def find_checkpoint(run_dir: Path, checkpoint: str | Path | None = None) -> Path
         if not path.is_absolute() and not path.exists():
             path = Path(run_dir) / "checkpoints" / path
     if not path.is_file():
-        raise FileNotFoundError(f"no checkpoint {path}; train the run first or pass --checkpoint")
+        raise UserError(f"no checkpoint {path}; train the run first or pass --checkpoint")
     return path

@@ -3,16 +3,31 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import types
 import typing
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
+from maple_rl.errors import UserError
 from maple_rl.learner import SACConfig
+from maple_rl.sim.affordance import FORMULAS
+from maple_rl.sim.env import CLUTTER_LEVELS, HORIZON_UNITS, SIM_PATHS
+from maple_rl.sim.registry import task_names
+from maple_rl.sim.tasks.base import REWARD_MULTIPLIER_SETS
 
 BUDGET_UNITS = ("steps", "primitives")
 SHAPING_ON = ("action", "policy")
 DEVICES = ("auto", "cpu", "cuda")
+# Keys of config.json that record where the run was made, not how: not config fields.
+RUN_INFO_KEYS = ("maple_rl_version", "platform")
+
+
+def _check_choice(name: str, value: Any, valid: tuple[str, ...]) -> None:
+    """Raise a UserError naming the field `name` unless `value` is one of `valid`."""
+    if value not in valid:
+        raise UserError(f"{name} must be one of {', '.join(valid)}, got {value!r}")
 
 
 @dataclass
@@ -38,6 +53,16 @@ class EnvConfig:
             del options["sim_path"]
         return options
 
+    def __post_init__(self) -> None:
+        if self.task not in task_names():
+            raise UserError(f"unknown task {self.task!r} (env.task); valid tasks: {', '.join(task_names())}")
+        _check_choice("env.horizon_unit", self.horizon_unit, HORIZON_UNITS)
+        _check_choice("env.affordance_formula", self.affordance_formula, FORMULAS)
+        _check_choice("env.reward_multipliers", self.reward_multipliers, REWARD_MULTIPLIER_SETS)
+        _check_choice("env.clutter", self.clutter, CLUTTER_LEVELS)
+        if self.sim_path is not None:
+            _check_choice("env.sim_path", self.sim_path, SIM_PATHS)
+
 
 @dataclass
 class PriorConfig:
@@ -54,13 +79,10 @@ class PriorConfig:
     as_input: bool = True  # append o_p(t) to the observation
 
     def __post_init__(self) -> None:
-        if self.shaping_on not in SHAPING_ON:
-            raise ValueError(
-                f"prior.shaping_on must be one of {', '.join(SHAPING_ON)}, got {self.shaping_on!r}"
-            )
+        _check_choice("prior.shaping_on", self.shaping_on, SHAPING_ON)
         given = [name for name in ("sequence", "file", "gestures") if getattr(self, name) is not None]
         if len(given) > 1:
-            raise ValueError(f"give one prior source, not {' and '.join('prior.' + n for n in given)}")
+            raise UserError(f"give one prior source, not {' and '.join('prior.' + n for n in given)}")
 
     @property
     def enabled(self) -> bool:
@@ -94,20 +116,16 @@ class TrainConfig:
     async_collection: bool = False  # explore in a pinned process during the updates (async_collector.py)
 
     def __post_init__(self) -> None:
-        if self.budget_unit not in BUDGET_UNITS:
-            raise ValueError(
-                f"budget_unit must be one of {', '.join(BUDGET_UNITS)}, got {self.budget_unit!r}"
-            )
-        if self.device not in DEVICES:
-            raise ValueError(f"device must be one of {', '.join(DEVICES)}, got {self.device!r}")
+        _check_choice("budget_unit", self.budget_unit, BUDGET_UNITS)
+        _check_choice("device", self.device, DEVICES)
         for name in ("epochs", "eval_every", "replay_size", "checkpoint_every"):
             if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)}")
+                raise UserError(f"{name} must be a positive integer, got {getattr(self, name)}")
         if self.torch_threads < 0:
-            raise ValueError(f"torch_threads must be 0 (auto) or a positive count, got {self.torch_threads}")
+            raise UserError(f"torch_threads must be 0 (auto) or a positive count, got {self.torch_threads}")
         for name in ("warmup_steps", "expl_steps_per_epoch", "updates_per_epoch", "eval_steps"):
             if getattr(self, name) < 0:
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+                raise UserError(f"{name} must be >= 0, got {getattr(self, name)}")
 
 
 def _maple() -> TrainConfig:
@@ -170,7 +188,7 @@ def load_preset(name: str) -> TrainConfig:
     try:
         return PRESETS[name]()
     except KeyError:
-        raise ValueError(f"unknown preset {name!r}; valid presets: {', '.join(PRESETS)}") from None
+        raise UserError(f"unknown preset {name!r}; valid presets: {', '.join(PRESETS)}") from None
 
 
 def config_fields(cfg: Any = None, prefix: str = "") -> list[str]:
@@ -198,7 +216,7 @@ def _set_field(obj: Any, path: list[str], value: Any, key: str) -> Any:
     names = [f.name for f in dataclasses.fields(obj)]
     head = path[0]
     if head not in names or (len(path) > 1) != dataclasses.is_dataclass(getattr(obj, head)):
-        raise ValueError(f"unknown config field {key!r}; valid fields: {', '.join(config_fields())}")
+        raise UserError(_unknown_field(key))
     if len(path) > 1:
         new = _set_field(getattr(obj, head), path[1:], value, key)
     else:
@@ -222,7 +240,7 @@ def parse_value(hint: Any, value: Any, key: str) -> Any:
             return True
         if text in ("0", "false", "no", "off"):
             return False
-        raise ValueError(f"{key} must be true or false, got {value!r}")
+        raise UserError(f"{key} must be true or false, got {value!r}")
     try:
         if hint is int and not isinstance(value, int):
             number = float(value)  # accepts "1e6"; "1.5" is still an error
@@ -231,31 +249,47 @@ def parse_value(hint: Any, value: Any, key: str) -> Any:
             return int(number)
         return hint(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{key} must be {hint.__name__}, got {value!r}") from None
+        raise UserError(f"{key} must be {hint.__name__}, got {value!r}") from None
 
 
 def config_from_dict(data: dict[str, Any]) -> TrainConfig:
     """Rebuild a TrainConfig from its `asdict` (config.json); unknown keys are an error."""
-    sections = {"env": EnvConfig, "sac": SACConfig, "prior": PriorConfig}
-    kwargs: dict[str, Any] = {}
-    for key, value in data.items():
-        if key in ("maple_rl_version", "platform"):  # where the run was made, not how
-            continue
-        if key in sections:
-            kwargs[key] = _section_from_dict(sections[key], value, key)
-        elif key in {f.name for f in dataclasses.fields(TrainConfig)}:
-            kwargs[key] = value
-        else:
-            raise ValueError(f"unknown config field {key!r}; valid fields: {', '.join(config_fields())}")
-    return TrainConfig(**kwargs)
+    if not isinstance(data, dict):
+        raise UserError(f"a config is a mapping of field names to values, not {type(data).__name__}")
+    return _from_dict(TrainConfig, {key: value for key, value in data.items() if key not in RUN_INFO_KEYS})
 
 
-def _section_from_dict(cls: type, data: dict[str, Any], section: str) -> Any:
+def config_from_file(path: str | Path) -> TrainConfig:
+    """The TrainConfig a run directory's config.json holds; what is wrong with the file names it."""
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"{path} does not exist: {path.parent} is not a maple-rl run directory")
+    try:
+        data = json.loads(path.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise UserError(f"{path} is not valid JSON: {err}") from None
+    try:
+        return config_from_dict(data)
+    except UserError as err:
+        raise UserError(f"{path}: {err}") from None
+
+
+def _from_dict(cls: type, data: Any, prefix: str = "") -> Any:
+    if not isinstance(data, dict):
+        raise UserError(f"{prefix.rstrip('.')} must be a mapping of its fields, got {data!r}")
     hints = typing.get_type_hints(cls)
     valid = {f.name for f in dataclasses.fields(cls)}
     unknown = sorted(set(data) - valid)
     if unknown:
-        raise ValueError(
-            f"unknown config field {section}.{unknown[0]}; valid fields: {', '.join(config_fields())}"
-        )
-    return cls(**{name: parse_value(hints[name], value, f"{section}.{name}") for name, value in data.items()})
+        raise UserError(_unknown_field(prefix + unknown[0]))
+    kwargs = {
+        name: _from_dict(hints[name], value, f"{prefix}{name}.")
+        if dataclasses.is_dataclass(hints[name])
+        else parse_value(hints[name], value, prefix + name)
+        for name, value in data.items()
+    }
+    return cls(**kwargs)
+
+
+def _unknown_field(key: str) -> str:
+    return f"unknown config field {key!r}; valid fields: {', '.join(config_fields())}"

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from maple_rl.errors import UserError
 from maple_rl.learner import HybridSAC
 from maple_rl.training.checkpoint import find_checkpoint, load_checkpoint
 from maple_rl.training.collector import Collector, agent_obs_dim, build_prior
@@ -54,7 +55,7 @@ def evaluate_clutter(
 ) -> dict[str, Any]:
     """`runs` evaluations under clutter `level`, written to RUN/evaluations/clutter_<level>.json."""
     if runs < 1:
-        raise ValueError(f"runs must be a positive integer, got {runs}")
+        raise UserError(f"runs must be a positive integer, got {runs}")
     results = [
         evaluate_run(run_dir, checkpoint, episodes, {"clutter": level}, seed=seed + i) for i in range(runs)
     ]
@@ -119,7 +120,7 @@ def _evaluation_collector(
 ) -> tuple[Collector, Path, int]:
     """A collector running the saved agent in the run's env (with overrides); the checkpoint and epoch."""
     if episodes < 1:
-        raise ValueError(f"episodes must be a positive integer, got {episodes}")
+        raise UserError(f"episodes must be a positive integer, got {episodes}")
     run_dir = Path(run_dir)
     cfg = read_run_config(run_dir)
     cfg = apply_overrides(cfg, {f"env.{key}": value for key, value in (env_overrides or {}).items()})
@@ -127,7 +128,7 @@ def _evaluation_collector(
     env = build_env(cfg, **env_extra)
     prior = build_prior(cfg.prior, list(env.primitive_names))
     if agent_obs_dim(env, prior, cfg.prior) != agent.obs_dim:
-        raise ValueError(
+        raise UserError(
             f"the env overrides change the observation size; the agent in {path} needs {agent.obs_dim}"
         )
     return Collector(env, agent, np.random.default_rng(seed), prior, cfg.prior), path, epoch

@@ -30,6 +30,7 @@ import torch
 from tqdm import tqdm
 
 import maple_rl
+from maple_rl.errors import UserError
 from maple_rl.learner import HybridSAC, ReplayBuffer
 from maple_rl.learner.allocator import release_free_memory
 from maple_rl.learner.precision import cpu_info, use_bf16
@@ -38,7 +39,7 @@ from maple_rl.sim.tasks import TASKS, Task
 from maple_rl.training.async_collector import PipelinedExploration
 from maple_rl.training.checkpoint import find_checkpoint, load_checkpoint, save_checkpoint
 from maple_rl.training.collector import Collector, agent_obs_dim, build_prior, shaping_mean, summarize
-from maple_rl.training.config import TrainConfig, config_from_dict, load_preset
+from maple_rl.training.config import TrainConfig, config_from_file, load_preset
 from maple_rl.training.interrupts import deferred_interrupts
 from maple_rl.training.run_log import TRAIN_COLUMNS, RunLog
 
@@ -51,7 +52,7 @@ def resolve_device(device: str) -> str:
     if device == "auto":
         return "cuda" if torch.cuda.is_available() else "cpu"
     if device == "cuda" and not torch.cuda.is_available():
-        raise ValueError("device 'cuda' requested but torch sees no GPU; use --device cpu or auto")
+        raise UserError("device 'cuda' requested but torch sees no GPU; use --device cpu or auto")
     return device
 
 
@@ -82,10 +83,7 @@ def build_agent(
 
 def read_run_config(run_dir: Path) -> TrainConfig:
     """The TrainConfig saved in RUN/config.json."""
-    path = Path(run_dir) / "config.json"
-    if not path.is_file():
-        raise FileNotFoundError(f"{path} does not exist: {run_dir} is not a maple-rl run directory")
-    return config_from_dict(json.loads(path.read_text()))
+    return config_from_file(Path(run_dir) / "config.json")
 
 
 def train(
@@ -100,7 +98,7 @@ def train(
         cfg = cfg if cfg is not None else load_preset("maple")
     # Input errors before anything is written: a refused run leaves no run directory behind.
     if cfg.preset == "thesis_prior" and not cfg.prior.enabled:
-        raise ValueError(
+        raise UserError(
             "preset thesis_prior needs prior knowledge: give --prior, --prior-file or --prior-gestures"
         )
     use_bf16(cfg.sac.precision, torch.device(resolve_device(cfg.device)))  # bf16 without the hardware
@@ -242,7 +240,7 @@ class Trainer:
         for name in ("warmup_steps", "expl_steps_per_epoch", "eval_steps"):
             budget = getattr(self.cfg, name)
             if 0 < budget < episode:
-                raise ValueError(
+                raise UserError(
                     f"{name} {budget} is shorter than one episode (env.horizon {self.cfg.env.horizon} "
                     f"{self.cfg.env.horizon_unit}): no episode would run; give 0 or at least {episode}"
                 )
@@ -394,7 +392,7 @@ def _resumed_config(saved: TrainConfig, requested: TrainConfig | None) -> TrainC
         k for k in saved_dict if saved_dict[k] != requested_dict.get(k) and k not in RESUMABLE_CHANGES
     )
     if changed:
-        raise ValueError(
+        raise UserError(
             f"a resumed run keeps its config; these fields differ from the run's: {', '.join(changed)} "
             f"(only {', '.join(RESUMABLE_CHANGES)} may change)"
         )

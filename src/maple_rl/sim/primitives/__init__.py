@@ -3,6 +3,7 @@
 Adding a primitive: a new module with a `Primitive` subclass, plus one entry in `PRIMITIVES`.
 """
 
+from maple_rl.errors import UserError
 from maple_rl.sim.primitives.align import Align
 from maple_rl.sim.primitives.atomic import Atomic
 from maple_rl.sim.primitives.base import PARAM_DIM, Primitive, RobotState, Workspace
@@ -23,7 +24,7 @@ def primitive_class(name: str) -> type[Primitive]:
     try:
         return PRIMITIVES[name]
     except KeyError:
-        raise ValueError(f"unknown primitive {name!r}; valid primitives: {', '.join(PRIMITIVES)}") from None
+        raise UserError(f"unknown primitive {name!r}; valid primitives: {', '.join(PRIMITIVES)}") from None
 
 
 __all__ = [

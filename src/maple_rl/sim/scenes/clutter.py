@@ -14,6 +14,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from maple_rl.errors import UserError
 from maple_rl.sim.primitives import Workspace
 from maple_rl.sim.robosuite_setup import import_robosuite
 from maple_rl.sim.scenes.ycb_objects import YCB_ITEMS, build_object
@@ -69,7 +70,7 @@ class ClutterMixin:
 def cluttered(env_name: str, level: str, workspace: Workspace) -> tuple[str, dict[str, Any]]:
     """The robosuite env name and extra `suite.make` kwargs that give `env_name` this clutter level."""
     if level not in CLUTTER_COUNTS:
-        raise ValueError(f"unknown clutter level {level!r}; valid: {', '.join(CLUTTER_COUNTS)}")
+        raise UserError(f"unknown clutter level {level!r}; valid: {', '.join(CLUTTER_COUNTS)}")
     if CLUTTER_COUNTS[level] == 0:
         return env_name, {}
     if env_name not in _CLUTTERED_CLASSES:

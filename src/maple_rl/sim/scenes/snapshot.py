@@ -7,6 +7,7 @@ from pathlib import Path
 import imageio.v3 as iio
 import numpy as np
 
+from maple_rl.errors import UserError
 from maple_rl.sim.registry import make
 from maple_rl.sim.tasks import TASKS
 
@@ -16,14 +17,14 @@ def initial_scene(
 ) -> np.ndarray:
     """The RGB frame (size x size x 3, uint8) of `task`'s scene right after `reset(seed)`."""
     if not 16 <= size <= 4096:
-        raise ValueError(f"image size must be between 16 and 4096 pixels, got {size}")
+        raise UserError(f"image size must be between 16 and 4096 pixels, got {size}")
     if task not in TASKS:
-        raise ValueError(f"task {task!r} has no simulated scene; tasks with one: {', '.join(sorted(TASKS))}")
+        raise UserError(f"task {task!r} has no simulated scene; tasks with one: {', '.join(sorted(TASKS))}")
     env = make(task, clutter=clutter, render=True, camera=camera, image_size=size)
     try:
         cameras = list(env.sim_env.sim.model.camera_names)
         if camera not in cameras:
-            raise ValueError(f"unknown camera {camera!r}; valid: {', '.join(cameras)}")
+            raise UserError(f"unknown camera {camera!r}; valid: {', '.join(cameras)}")
         env.reset(seed=seed)
         return np.ascontiguousarray(env.render())
     finally:
@@ -34,7 +35,7 @@ def png_path(path: str | Path) -> Path:
     """`path` as a Path, checked to name a PNG file."""
     path = Path(path)
     if path.suffix.lower() != ".png":
-        raise ValueError(f"output file must end in .png, got {str(path)!r}")
+        raise UserError(f"output file must end in .png, got {str(path)!r}")
     return path
 
 

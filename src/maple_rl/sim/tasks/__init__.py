@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from maple_rl.errors import UserError
 from maple_rl.sim.registry import register_task
 from maple_rl.sim.tasks.base import PlanStep, Task
 from maple_rl.sim.tasks.cleanup import Cleanup
@@ -42,7 +43,7 @@ def task_class(name: str) -> type[Task]:
     try:
         return TASKS[name]
     except KeyError:
-        raise ValueError(f"unknown task {name!r}; valid tasks: {', '.join(sorted(TASKS))}") from None
+        raise UserError(f"unknown task {name!r}; valid tasks: {', '.join(sorted(TASKS))}") from None
 
 
 def reference_sequence(name: str) -> list[str]:

@@ -12,6 +12,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from maple_rl.errors import UserError
 from maple_rl.sim.primitives import MAPLE_PRIMITIVES, Workspace
 
 REWARD_MULTIPLIER_SETS = ("maple", "robosuite", "uniform")
@@ -89,7 +90,7 @@ class Task(ABC):
         """The staged-reward multipliers of set `which` (maple, robosuite, uniform)."""
         if which not in self.multipliers:
             valid = ", ".join(self.multipliers)
-            raise ValueError(f"task {self.name!r} has no reward multiplier set {which!r}; valid: {valid}")
+            raise UserError(f"task {self.name!r} has no reward multiplier set {which!r}; valid: {valid}")
         return self.multipliers[which]
 
     def reward_maximum(self, which: str) -> float:

@@ -12,6 +12,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from maple_rl.errors import UserError
 from maple_rl.sim.controller import yaw_of
 from maple_rl.sim.tasks.base import Task
 
@@ -30,7 +31,7 @@ class CustomSceneTask(Task):
     def stage_multipliers(self, which: str) -> dict[str, float]:
         """maple or uniform; robosuite has no defaults for a scene it does not ship."""
         if which == "robosuite":
-            raise ValueError(
+            raise UserError(
                 f"task {self.name!r} is a maple-rl scene that robosuite does not ship, so it has no "
                 "'robosuite' reward multipliers; use reward_multipliers='maple' or 'uniform'"
             )
