@@ -11,6 +11,7 @@ from typing import Any
 
 import gymnasium as gym
 
+from maple_rl.errors import UserError
 from maple_rl.sim.tasks.base import Task
 from maple_rl.sim.tasks.cleanup import Cleanup
 from maple_rl.sim.tasks.cube_sort import CubeSort
@@ -90,7 +91,7 @@ def task_class(name: str) -> type[Task]:
     try:
         return TASKS[name]
     except KeyError:
-        raise ValueError(f"unknown task {name!r}; valid tasks: {', '.join(sorted(TASKS))}") from None
+        raise UserError(f"unknown task {name!r}; valid tasks: {', '.join(sorted(TASKS))}") from None
 
 
 def reference_sequence(name: str) -> list[str]:
@@ -104,7 +105,7 @@ def make(task: str, flat_action: bool = False, **options: Any) -> gym.Env:
     try:
         factory = _FACTORIES[task]
     except KeyError:
-        raise ValueError(f"unknown task {task!r}; valid tasks: {', '.join(sorted(_FACTORIES))}") from None
+        raise UserError(f"unknown task {task!r}; valid tasks: {', '.join(sorted(_FACTORIES))}") from None
     env = factory(**options)
     return FlatActionWrapper(env) if flat_action else env
 

@@ -3,19 +3,19 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import torch
 
+from maple_rl.errors import UserError
 from maple_rl.learner import HybridSAC
 from maple_rl.learner.allocator import release_free_memory
 from maple_rl.learner.threads import resolve_threads
 from maple_rl.sim.registry import TASKS, make
 from maple_rl.sim.tasks.base import Task
-from maple_rl.training.config import TrainConfig, config_from_dict
+from maple_rl.training.config import TrainConfig, config_from_file
 
 
 def resolve_device(device: str) -> str:
@@ -23,7 +23,7 @@ def resolve_device(device: str) -> str:
     if device == "auto":
         return "cuda" if torch.cuda.is_available() else "cpu"
     if device == "cuda" and not torch.cuda.is_available():
-        raise ValueError("device 'cuda' requested but torch sees no GPU; use --device cpu or auto")
+        raise UserError("device 'cuda' requested but torch sees no GPU; use --device cpu or auto")
     return device
 
 
@@ -54,7 +54,4 @@ def build_agent(
 
 def read_run_config(run_dir: Path) -> TrainConfig:
     """The TrainConfig saved in RUN/config.json."""
-    path = Path(run_dir) / "config.json"
-    if not path.is_file():
-        raise FileNotFoundError(f"{path} does not exist: {run_dir} is not a maple-rl run directory")
-    return config_from_dict(json.loads(path.read_text()))
+    return config_from_file(Path(run_dir) / "config.json")

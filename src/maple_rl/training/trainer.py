@@ -28,6 +28,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from maple_rl.errors import UserError
 from maple_rl.learner import ReplayBuffer
 from maple_rl.learner.precision import cpu_info, use_bf16
 from maple_rl.learner.thread_invariance import update_is_thread_invariant
@@ -65,7 +66,7 @@ def train(
         cfg = cfg if cfg is not None else load_preset("maple")
     # Input errors before anything is written: a refused run leaves no run directory behind.
     if cfg.preset == "thesis_prior" and not cfg.prior.enabled:
-        raise ValueError(
+        raise UserError(
             "preset thesis_prior needs prior knowledge: give --prior, --prior-file or --prior-gestures"
         )
     use_bf16(cfg.sac.precision, torch.device(resolve_device(cfg.device)))  # bf16 without the hardware
@@ -224,7 +225,7 @@ class Trainer:
         for name in ("warmup_steps", "expl_steps_per_epoch", "eval_steps"):
             budget = getattr(self.cfg, name)
             if 0 < budget < episode:
-                raise ValueError(
+                raise UserError(
                     f"{name} {budget} is shorter than one episode (env.horizon {self.cfg.env.horizon} "
                     f"{self.cfg.env.horizon_unit}): no episode would run; give 0 or at least {episode}"
                 )
@@ -376,7 +377,7 @@ def _resumed_config(saved: TrainConfig, requested: TrainConfig | None) -> TrainC
         k for k in saved_dict if saved_dict[k] != requested_dict.get(k) and k not in RESUMABLE_CHANGES
     )
     if changed:
-        raise ValueError(
+        raise UserError(
             f"a resumed run keeps its config; these fields differ from the run's: {', '.join(changed)} "
             f"(only {', '.join(RESUMABLE_CHANGES)} may change)"
         )
