@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from maple_rl.cli.main import main
-from maple_rl.experiments.report import build_report, parse_epochs, select_epochs
+from maple_rl.experiments.report import build_report, parse_epochs, select_epochs, source_names
 from maple_rl.experiments.rundata import EVAL_SUCCESS
 from maple_rl.experiments.sequences import (
     compositionality_score,
@@ -162,6 +162,12 @@ def test_epoch_selection():
         parse_epochs("last")
 
 
+def test_sources_are_named_below_their_common_folder():
+    assert source_names(["/data/runs/lift_s0/"]) == ["lift_s0"]
+    assert source_names(["/data/runs/bf16/a", "/data/runs/fp32/a"]) == ["bf16/a", "fp32/a"]
+    assert source_names(["/data/sweep", "/data/sweep/run"]) == ["sweep", "sweep/run"]
+
+
 def test_hidden_size_report_tables_curves_and_charts(tmp_path):
     sweep = tmp_path / "sweep"
     finals = {64: [0.1, 0.2, 0.3], 256: [0.9, 1.0, 0.8]}
@@ -219,6 +225,7 @@ def test_hidden_size_report_tables_curves_and_charts(tmp_path):
     markdown = report.path.read_text()
     assert "| stack | 20.0 ± 8.2 | 90.0 ± 8.2 |" in markdown
     assert all(f"({path.name})" in markdown for path in report.figures)
+    assert "Sources: sweep  " in markdown and str(tmp_path) not in markdown  # no absolute paths
 
 
 def test_reward_multiplier_staged_and_clutter_tables(tmp_path):

@@ -205,8 +205,21 @@ def build_report(
     quality = quality_table(groups, epochs, reference)
     if quality is not None:
         report.tables.append(quality)
-    report.path.write_text(_markdown(report, [str(p) for p in paths]))
+    report.path.write_text(_markdown(report, source_names(paths)))
     return report
+
+
+def source_names(paths: Sequence[str | os.PathLike]) -> list[str]:
+    """The sources as the report names them: relative to the folder that holds them all.
+
+    One run or sweep is named by its directory's name; several by their paths below their common
+    parent folder, so that no report carries the absolute paths of the machine that made it.
+    """
+    absolute = [os.path.abspath(os.fspath(p)) for p in paths]
+    if not absolute:
+        return []
+    base = os.path.commonpath([os.path.dirname(p) for p in absolute])
+    return [Path(os.path.relpath(p, base)).as_posix() for p in absolute]
 
 
 def _markdown(report: Report, sources: list[str]) -> str:
