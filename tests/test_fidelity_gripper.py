@@ -99,3 +99,16 @@ def test_lift_and_stack_tables_sit_at_maples_offset(lift_env):
             assert abs(rs.sim.data.body_xpos[body][0] - MAPLE_TABLE_X) <= 0.08 + 1e-9  # Stack's +-8 cm
     finally:
         stack.close()
+
+
+def test_lift_cube_is_the_forks_4_cm_cube(lift_env):
+    """Half size 0.02 on every axis, resting on the table (robosuite 1.5 draws each side in [0.020, 0.022])."""
+    sim = lift_env.sim_env
+    model = sim.sim.model._model
+    geoms = np.flatnonzero(model.geom_bodyid == sim.cube_body_id)
+    np.testing.assert_allclose(model.geom_size[geoms], 0.02)
+    lift_env.reset(seed=0)  # the cube starts 1 cm up (robosuite's placement) and drops onto the table
+    for _ in range(3):
+        lift_env.step((lift_env.primitive_names.index("atomic"), np.zeros(lift_env.param_dim)))
+    table_top = sim.table_offset[2]
+    assert sim.sim.data.body_xpos[sim.cube_body_id][2] - table_top == pytest.approx(0.02, abs=1e-3)

@@ -17,6 +17,9 @@ from maple_rl.sim.scenes.tabletop import MAPLE_TABLE_OFFSET
 import_robosuite()
 from robosuite.environments.manipulation.lift import Lift  # noqa: E402
 from robosuite.environments.manipulation.stack import Stack  # noqa: E402
+from robosuite.utils.mjcf_utils import array_to_string  # noqa: E402
+
+LIFT_CUBE_HALF = 0.02  # m (O-R `environments/manipulation/lift.py:322-328`)
 
 
 class _MapleTable:
@@ -30,7 +33,16 @@ class _MapleTable:
 
 
 class MapleLift(_MapleTable, Lift):
-    """robosuite's Lift on MAPLE's table."""
+    """robosuite's Lift on MAPLE's table, with the fork's cube: half size 0.02 on every axis, where
+    robosuite 1.5 draws each half side from [0.020, 0.022]."""
+
+    def _load_model(self) -> None:
+        super()._load_model()
+        half = np.full(3, LIFT_CUBE_HALF)
+        self.cube.size = half  # what the placement sampler and the cube's bottom offset read
+        for geom in self.model.worldbody.iter("geom"):
+            if geom.get("name", "").startswith(self.cube.naming_prefix):
+                geom.set("size", array_to_string(half))
 
 
 class MapleStack(_MapleTable, Stack):
