@@ -102,7 +102,7 @@ def test_lift_and_stack_tables_sit_at_maples_offset(lift_env):
 
 
 def test_lift_cube_is_the_forks_4_cm_cube(lift_env):
-    """Half size 0.02 on every axis, resting on the table (robosuite 1.5 draws each side in [0.020, 0.022])."""
+    """Half size 0.02 on every axis, resting on the table (robosuite 1.5 draws each in [0.020, 0.022])."""
     sim = lift_env.sim_env
     model = sim.sim.model._model
     geoms = np.flatnonzero(model.geom_bodyid == sim.cube_body_id)
