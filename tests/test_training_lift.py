@@ -6,10 +6,12 @@ The resumed run must match an uninterrupted one row for row (wall-clock columns 
 import csv
 
 import imageio.v2 as imageio
+import pytest
 
+from maple_rl.errors import UserError
 from maple_rl.training import apply_overrides, evaluate_run, load_preset, train
 from maple_rl.training.checkpoint import load_checkpoint
-from maple_rl.training.evaluation import record_video
+from maple_rl.training.evaluation import export_policy, record_video
 
 # The smoke preset with budgets cut further: each epoch costs a few seconds of simulation.
 LIFT_SMOKE = {"warmup_steps": "40", "expl_steps_per_epoch": "40", "eval_steps": "40", "eval_every": "1"}
@@ -48,7 +50,18 @@ def test_lift_smoke_run_checkpoints_resumes_and_evaluates(tmp_path):
     assert result["epoch"] == 1 and len(result["episodes"]) == 2
     assert all(episode["primitives"] for episode in result["episodes"])
 
-    video = record_video(run_dir, tmp_path / "rollout.mp4", episodes=1, image_size=96)
+    # The exported policy acts exactly as the run does, holds no replay, critics or optimizer, and
+    # cannot be resumed as a run.
+    policy = export_policy(run_dir, tmp_path / "policy")
+    assert sum(p.stat().st_size for p in policy.rglob("*") if p.is_file()) < 5e6
+    assert set(load_checkpoint(policy / "checkpoints" / "latest.pt")["agent"]) == {
+        "dims", "epoch", "task_policy", "param_policy"
+    }  # fmt: skip
+    assert evaluate_run(policy, episodes=2, seed=0)["episodes"] == result["episodes"]
+    with pytest.raises(UserError, match="exported policy"):
+        train(cfg, resume=policy)
+
+    video = record_video(policy, tmp_path / "rollout.mp4", episodes=1, image_size=96)
     steps = sum(len(e["primitives"]) for e in video["episodes"])
     assert video["frames"] >= steps >= 1  # one frame per control step, at least one per primitive
     frames = imageio.mimread(tmp_path / "rollout.mp4")

@@ -28,6 +28,7 @@ field, a malformed file) prints one line, `maple-rl: error: ...`, and exits with
 SUBCOMMANDS = [
     "maple_rl.cli.train",
     "maple_rl.cli.eval",
+    "maple_rl.cli.export",
     "maple_rl.cli.sweep",
     "maple_rl.cli.report",
     "maple_rl.cli.solve",

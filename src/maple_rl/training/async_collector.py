@@ -37,12 +37,12 @@ import torch
 
 from maple_rl.learner.threads import start_intra_op_workers
 from maple_rl.prior import PriorKnowledge
+from maple_rl.training.checkpoint import POLICY_NETWORKS
 from maple_rl.training.collector import Collector, EpisodeStats, Replay
 from maple_rl.training.config import TrainConfig
 from maple_rl.training.run_log import resident_mb
 from maple_rl.training.setup import build_agent, build_env
 
-POLICY_NETWORKS = ("task_policy", "param_policy")  # what acting needs of HybridSAC
 SHUTDOWN_TIMEOUT_S = 10.0
 
 

@@ -14,6 +14,22 @@ from maple_rl.errors import UserError
 CHECKPOINT_FORMAT = "maple-rl-checkpoint"
 CHECKPOINT_VERSION = 1
 REQUIRED_KEYS = ("epoch", "agent", "rng", "counters", "dims")
+POLICY_NETWORKS = ("task_policy", "param_policy")  # what acting needs of HybridSAC's state
+
+
+def policy_state(state: dict[str, Any]) -> dict[str, Any]:
+    """A checkpoint state cut to what acting needs: the policy networks, no critics, optimizer or replay."""
+    agent = state["agent"]
+    kept = {name: agent[name] for name in POLICY_NETWORKS}
+    return {
+        "epoch": state["epoch"],
+        "dims": state["dims"],
+        "counters": state["counters"],
+        "rng": state["rng"],
+        "agent": {"dims": agent["dims"], "epoch": agent["epoch"], **kept},
+        "replay": None,
+        "policy_only": True,
+    }
 
 
 def save_checkpoint(path: Path, state: dict[str, Any]) -> None:

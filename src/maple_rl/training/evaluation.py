@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -10,7 +11,13 @@ import numpy as np
 
 from maple_rl.errors import UserError
 from maple_rl.learner import HybridSAC
-from maple_rl.training.checkpoint import find_checkpoint, load_checkpoint
+from maple_rl.training.checkpoint import (
+    POLICY_NETWORKS,
+    find_checkpoint,
+    load_checkpoint,
+    policy_state,
+    save_checkpoint,
+)
 from maple_rl.training.collector import Collector, agent_obs_dim, build_prior
 from maple_rl.training.config import TrainConfig, apply_overrides
 from maple_rl.training.setup import build_agent, build_env, read_run_config, resolve_device
@@ -140,5 +147,24 @@ def _load(
     path = find_checkpoint(run_dir, checkpoint)
     state = load_checkpoint(path)
     agent = build_agent(cfg, *state["dims"], resolve_device(device))
-    agent.load_state_dict(state["agent"])
+    if state.get("policy_only"):
+        for name in POLICY_NETWORKS:
+            getattr(agent, name).load_state_dict(state["agent"][name])
+        agent.set_epoch(state["agent"]["epoch"])
+    else:
+        agent.load_state_dict(state["agent"])
     return agent, path, int(state["epoch"])
+
+
+def export_policy(run_dir: str | Path, out: str | Path, checkpoint: str | Path | None = None) -> Path:
+    """Write `out`, a run directory holding only what acting needs (config.json and the policy networks
+    of the checkpoint, default latest.pt): `evaluate_run`, `record_video` and `maple-rl eval` accept it."""
+    run_dir, out = Path(run_dir), Path(out)
+    read_run_config(run_dir)  # a UserError unless run_dir is a run directory
+    path = find_checkpoint(run_dir, checkpoint)
+    if out.resolve() == run_dir.resolve():
+        raise UserError(f"export into a new folder, not the run directory {run_dir} itself")
+    out.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(run_dir / "config.json", out / "config.json")
+    save_checkpoint(out / "checkpoints" / "latest.pt", policy_state(load_checkpoint(path)))
+    return out

@@ -62,6 +62,10 @@ def train(
         run_dir = Path(resume)
         cfg = _resumed_config(read_run_config(run_dir), cfg)
         state = load_checkpoint(find_checkpoint(run_dir))
+        if state.get("policy_only"):
+            raise UserError(
+                f"{run_dir} holds an exported policy only (maple-rl export); resume the run it came from"
+            )
     else:
         cfg = cfg if cfg is not None else load_preset("maple")
     # Input errors before anything is written: a refused run leaves no run directory behind.
