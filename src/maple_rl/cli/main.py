@@ -38,7 +38,8 @@ SUBCOMMANDS = [
 ]
 
 
-# Debian's libtcmalloc-minimal4: about 10 % faster updates than glibc malloc (docs/performance.md).
+# Debian's libtcmalloc-minimal4, preloaded because the learner's updates run faster on it than on
+# glibc malloc (docs/performance.md#threads-and-the-allocator).
 TCMALLOC = "libtcmalloc_minimal.so.4"
 LIBRARY_DIRS = ("/usr/lib/x86_64-linux-gnu", "/usr/lib/aarch64-linux-gnu", "/usr/lib64", "/usr/lib")
 

@@ -1,8 +1,8 @@
 """The local sweep backend: runs one after another, or in N processes each pinned to its own CPU.
 
-Pinning matters on small machines: the kernel packs unpinned busy processes onto one vCPU
-(two unpinned workers gave about 1.0x throughput on 2 vCPUs, pinned about 1.3x). Each run gets a
-fresh process, so one run's simulator and allocator state never leaks into the next.
+Pinning matters on small machines: the kernel packs unpinned busy processes onto one vCPU, so
+unpinned workers share a CPU while another idles (docs/performance.md#threads-and-the-allocator).
+Each run gets a fresh process, so one run's simulator and allocator state never leaks into the next.
 """
 
 from __future__ import annotations

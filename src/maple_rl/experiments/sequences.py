@@ -2,9 +2,10 @@
 
 Compositionality score f_comp (MAPLE, Nasiriany et al. 2022, Sec. V, "task sketches"). The paper's
 text was not available to this project; the definition below is our reconstruction, chosen to
-reproduce the properties of the published scores (maple_spec.md section 7): identical primitive-only
-sketches score 1 (Lift, Door: 1.0); sketches that vary between episodes score lower even without
-atomic actions (Nut Assembly: 0.87 with no atomic calls); atomic-heavy sketches score low (Peg: 0.24).
+reproduce the properties of the published scores (docs/original_code.md#published-figures):
+identical primitive-only sketches score 1 (Lift, Door: 1.0); sketches that vary between episodes
+score lower even without atomic actions (Nut Assembly: 0.87 with no atomic calls); atomic-heavy
+sketches score low (Peg: 0.24).
 
     sim(a, b) = 1 - lev(a, b) / max(|a|, |b|)    (1 when both are empty)
     f_comp(S) = mean of sim(s_i, s_j) over all pairs i < j of the sketches S

@@ -1,7 +1,8 @@
 """The affordance score: how well a primitive's target matches the task's keypoints for it.
 
-Computed once, when the primitive starts (spec section 2). `maple` is the original code's dense
-score with per-axis thresholds; `thesis` is the thesis's eq. 4.1 with the Euclidean norm.
+Computed once, when the primitive starts (docs/original_code.md#affordance-reward). `maple` is the
+original code's dense score with per-axis thresholds; `thesis` is the thesis's eq. 4.1 with the
+Euclidean norm.
 """
 
 from __future__ import annotations

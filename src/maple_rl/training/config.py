@@ -138,13 +138,15 @@ class TrainConfig:
 
 
 def _maple() -> TrainConfig:
-    # The original code (maple_spec.md sections 4 and 6): SACConfig's defaults are MAPLE's, apart
-    # from the task-entropy scale, which the original sets per task (Peg 0.375).
+    # The original code (docs/original_code.md#hybrid-sac, #entropy-targets-and-their-schedule and
+    # #collection-epochs-and-evaluation): SACConfig's defaults are MAPLE's, apart from the task-entropy
+    # scale, which the original sets per task (Peg 0.375).
     return TrainConfig(preset="maple", sac=SACConfig(task_entropy_final=None))
 
 
 def _thesis() -> TrainConfig:
-    # Thesis Tables 6.2/6.3 read literally: primitives count, gamma 0.95, affordance scale 3 (eq. 4.1).
+    # Thesis Tables 6.2/6.3 read literally (docs/presets.md): primitives count, gamma 0.95, affordance
+    # scale 3 (eq. 4.1).
     # The entropy schedule is MAPLE's, which the thesis says it retained (parameter target 0 at first).
     return TrainConfig(
         preset="thesis",
@@ -161,7 +163,7 @@ def _thesis() -> TrainConfig:
 
 def _thesis_prior() -> TrainConfig:
     # Table 6.3's extension column: shorter first phase and episodes, no affordance, alpha_o 4, and the
-    # initial high-entropy phase skipped (section 6.4).
+    # initial high-entropy phase skipped (thesis section 6.4; docs/presets.md).
     cfg = _thesis()
     cfg.preset = "thesis_prior"
     cfg.env.horizon = 100

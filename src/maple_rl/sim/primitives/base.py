@@ -36,7 +36,8 @@ YAW = 3
 GRIPPER = 4
 PUSH_DELTA = slice(4, 7)
 
-REACH_THRESHOLD = 0.02  # m: "reached" for reach, grasp and push (spec section 1)
+# The original's thresholds (docs/original_code.md#step-budgets-bounds-and-thresholds).
+REACH_THRESHOLD = 0.02  # m: "reached" for reach, grasp and push
 YAW_THRESHOLD = 0.20  # rad: yaw counts as reached within this
 
 

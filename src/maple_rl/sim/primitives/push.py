@@ -16,7 +16,8 @@ from maple_rl.sim.primitives.base import (
     yaw_from_unit,
 )
 
-DELTA_SCALE = np.array([0.25, 0.25, 0.05])  # m per unit displacement parameter (spec section 1)
+# The original's displacement scale (docs/original_code.md#action-layout-and-primitives).
+DELTA_SCALE = np.array([0.25, 0.25, 0.05])  # m per unit displacement parameter
 
 
 class Push(Primitive):

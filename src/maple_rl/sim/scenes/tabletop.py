@@ -26,7 +26,8 @@ from robosuite.utils.placement_samplers import (  # noqa: E402
     UniformRandomSampler,
 )
 
-# The original MAPLE environments move the table 7.5 cm towards the robot (spec section 3).
+# The original MAPLE environments move the table 7.5 cm towards the robot
+# (docs/original_code.md#environments-and-task-rewards).
 MAPLE_TABLE_OFFSET = (-0.075, 0.0, 0.8)
 TABLE_FULL_SIZE = (0.8, 0.8, 0.05)
 

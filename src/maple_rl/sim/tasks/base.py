@@ -17,7 +17,7 @@ from maple_rl.sim.primitives import MAPLE_PRIMITIVES, Workspace
 
 REWARD_MULTIPLIER_SETS = ("maple", "robosuite", "uniform")
 
-# Affordance thresholds of the original code (spec section 2); tasks override some.
+# Affordance thresholds of the original code; tasks override some (docs/original_code.md#affordance-reward).
 DEFAULT_THRESHOLDS = {
     "reach": (0.06, 0.06, 0.06),
     "grasp": (0.03, 0.03, 0.03),

@@ -1,4 +1,6 @@
-"""Clean Up (MAPLE, spec section 3): the spam box into the bin, the jello box onto the grey area.
+"""Clean Up (MAPLE): the spam box into the bin, the jello box onto the grey area.
+
+The original task: docs/original_code.md#environments-and-task-rewards.
 
 Observation (object state, 14, the original's layout): the spam's and the jello's positions, then
 their quaternions (xyzw). Stage rewards (each in [0, 1]), as the MAPLE robosuite fork's
@@ -24,7 +26,8 @@ from maple_rl.sim.tasks.custom_scene import (
 )
 from maple_rl.sim.tasks.lift import fold_yaw
 
-IN_BIN_HALF = (0.10, 0.15)  # |dx|, |dy| from the bin centre (spec)
+# The original's success test (docs/original_code.md#environments-and-task-rewards).
+IN_BIN_HALF = (0.10, 0.15)  # |dx|, |dy| from the bin centre
 IN_BIN_MAX_HEIGHT = 0.05  # spam centre below table + 5 cm
 PUSH_SUCCESS_RADIUS = 0.10
 # The fork measures heights from the table body's centre, 2.5 cm below the top: its lift target and

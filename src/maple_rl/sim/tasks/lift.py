@@ -1,4 +1,7 @@
-"""Lift: pick the cube up (spec section 3; robosuite's Lift with MAPLE's staged reward)."""
+"""Lift: pick the cube up (robosuite's Lift with MAPLE's staged reward).
+
+The original task: docs/original_code.md#environments-and-task-rewards.
+"""
 
 from __future__ import annotations
 

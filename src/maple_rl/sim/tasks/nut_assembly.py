@@ -1,4 +1,6 @@
-"""NutAssemblyRound: put the round nut onto the round peg (spec section 3).
+"""NutAssemblyRound: put the round nut onto the round peg.
+
+The original task: docs/original_code.md#environments-and-task-rewards.
 
 robosuite 1.5's env with the pegs of MAPLE's fork (`maple_rl.sim.scenes.nut_scene`), MAPLE's table
 offset (-0.075, 0, 0.8), its workspace (the base one) and its lift target.

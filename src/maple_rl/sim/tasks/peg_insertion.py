@@ -1,4 +1,6 @@
-"""Peg Insertion (MAPLE, spec section 3): grasp the peg by its green tip, insert it into the hole.
+"""Peg Insertion (MAPLE): grasp the peg by its green tip, insert it into the hole.
+
+The original task: docs/original_code.md#environments-and-task-rewards.
 
 Geometry (world frame): the peg's axis a is its x axis, from the tip towards the front end; its
 centre c is the body box's centre. The hole's centre H is mid-depth on its axis, which runs along
@@ -37,7 +39,8 @@ from maple_rl.sim.tasks.lift import fold_yaw
 HOLE_OUT = np.array([0.0, 1.0, 0.0])  # the hole's axis, pointing out of the opening
 ROOT_TO_CENTRE = 0.025  # peg root body (bounding-box centre) to the body box's centre, along a
 ROOT_TO_TIP = -0.075
-REACH_OFFSET = np.array([0.0, 0.30, 0.0])  # reach keypoint in front of the hole (spec)
+# The original's reach keypoint (docs/original_code.md#environments-and-task-rewards).
+REACH_OFFSET = np.array([0.0, 0.30, 0.0])  # reach keypoint in front of the hole
 SUCCESS_D, SUCCESS_T, SUCCESS_COS = 0.05, 0.05, 0.95
 ALIGN_WEIGHTS = {"cos": 1.0, "d": 1.0, "t": 5.0}
 ALIGN_SCALES = {"cos": 1.5, "d": 15.0, "t": 7.5}  # tanh scales (the fork's 3.0 on (1 - cos) / 2 for cos)

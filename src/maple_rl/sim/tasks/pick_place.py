@@ -1,4 +1,6 @@
-"""PickPlaceCan: carry the can from bin 1 into its quadrant of bin 2 (spec section 3).
+"""PickPlaceCan: carry the can from bin 1 into its quadrant of bin 2.
+
+The original task: docs/original_code.md#environments-and-task-rewards.
 
 robosuite's PickPlaceCan in single-object mode 2 with MAPLE's object order (the can is object 0,
 so its quadrant is bin 2's (-x, -y) one; `maple_rl.sim.scenes.pick_place_scene`), bin positions,

@@ -1,4 +1,7 @@
-"""Stack: put cube A on cube B (spec section 3; robosuite's Stack with MAPLE's staged reward)."""
+"""Stack: put cube A on cube B (robosuite's Stack with MAPLE's staged reward).
+
+The original task: docs/original_code.md#environments-and-task-rewards.
+"""
 
 from __future__ import annotations
 
