@@ -13,7 +13,7 @@ import pytest
 from maple_rl.cli.main import main
 from maple_rl.training.config import config_fields
 
-COMMANDS = ["train", "eval", "sweep", "report", "solve", "render", "demos", "gestures", "bench"]
+COMMANDS = ["train", "eval", "export", "sweep", "report", "solve", "render", "demos", "gestures", "bench"]
 
 
 def one_line_error(capsys: pytest.CaptureFixture[str]) -> str:
