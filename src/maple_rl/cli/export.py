@@ -7,9 +7,7 @@ import argparse
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the `export` subcommand."""
-    parser = subparsers.add_parser(
-        "export", help="write a trained run's policy alone (config and policy networks) to a new folder"
-    )
+    parser = subparsers.add_parser("export", help="a trained run's policy alone, to ship or evaluate")
     parser.add_argument("run_dir", metavar="RUN_DIR")
     parser.add_argument(
         "out", metavar="OUT_DIR", help="the folder to write; `maple-rl eval OUT_DIR` accepts it"
