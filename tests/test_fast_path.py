@@ -18,15 +18,21 @@ EEF_TOLERANCE = 1e-3  # m
 # that: on lift one random primitive that grazes the cube leaves it 3 mm apart (the hold check's bound).
 OBJECT_TOLERANCE = 5e-3
 TORQUE_TOLERANCE = 1e-9  # relative to the largest torque
-CANDIDATES = ("lift", "stack", "nut_assembly", "pick_place", "cleanup")
+CANDIDATES = ("lift", "stack", "nut_assembly", "pick_place", "cleanup", "door", "wipe")
 TASKS = [task for task in CANDIDATES if task in maple_rl.task_names()]
 
 
 def free_body_positions(env: PrimitiveEnv) -> np.ndarray:
-    """World positions of every free-jointed body (the task's objects)."""
+    """World positions of every free-jointed body (the task's objects), then the angles of the
+    scene's other joints (Door's hinge and handle; the robot's excluded)."""
     model, data = env.sim_env.sim.model._model, env.sim_env.sim.data
     free = np.flatnonzero(model.jnt_type == mujoco.mjtJoint.mjJNT_FREE)
-    return np.array([data.qpos[model.jnt_qposadr[j] : model.jnt_qposadr[j] + 3] for j in free])
+    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(model.njnt)]
+    scene = [
+        j for j, name in enumerate(names) if j not in free and not name.startswith(("robot0", "gripper0"))
+    ]
+    positions = [data.qpos[model.jnt_qposadr[j] : model.jnt_qposadr[j] + 3] for j in free]
+    return np.concatenate([np.ravel(positions), data.qpos[model.jnt_qposadr[scene]]])
 
 
 def assert_law_matches_robosuite_osc(env: PrimitiveEnv, rng: np.random.Generator) -> None:
@@ -81,7 +87,7 @@ def test_fast_path_matches_robosuite_stepping(task: str) -> None:
                 assert a["flags"] == b["flags"]
                 assert a["stage_success"] == b["stage_success"]
                 eef_deviation.append(np.abs(a["eef"] - b["eef"]).max())
-                object_deviation.append(np.abs(a["objects"] - b["objects"]).max())
+                object_deviation.append(np.abs(a["objects"] - b["objects"]).max(initial=0.0))
                 assert reward_fast == pytest.approx(reward_reference, abs=0.05)
                 assert obs_fast.shape == obs_reference.shape
             else:
@@ -111,8 +117,12 @@ def assert_bookkeeping_in_sync(fast: PrimitiveEnv, reference: PrimitiveEnv, rng:
     goal_fast, goal_reference = (env._robot.part_controllers["right"] for env in (fast, reference))
     np.testing.assert_allclose(goal_fast.goal_pos, goal_reference.goal_pos, atol=EEF_TOLERANCE)
     np.testing.assert_allclose(goal_fast.goal_ori, goal_reference.goal_ori, atol=1e-2)
-    state = reference.robot_state()
-    hold = Command(state.eef_pos, state.eef_yaw, 0.0).to_osc_action()
+    site = reference.sim_env.sim.data
+    pose = (
+        site.site_xpos[reference._eef_site].copy(),
+        site.site_xmat[reference._eef_site].reshape(3, 3).copy(),
+    )
+    hold = Command(pose[0], 0.0, 0.0, pose[1]).to_osc_action()[: reference.sim_env.action_dim]
     after = [env.sim_env.step(hold)[0]["robot0_eef_pos"] for env in (fast, reference)]
     # Loose: contacts amplify 1e-14 torque differences into up to a few mm of object pose.
     assert np.abs(after[0] - after[1]).max() < 5e-3

@@ -122,7 +122,8 @@ def test_wipe_parameters_are_position_only_with_six_slots(wipe_env):
 
 
 def test_wipe_positions_refer_to_the_pad_centre(wipe_env):
-    """A reach to z 0.85 leaves the pad's centre there and its wiping face 1.5 cm lower."""
+    """A reach to z 0.85 leaves the pad's centre there, 1.5 cm behind its wiping face along the tilted
+    gripper's axis (the fork's grip site, a site on the pad)."""
     env = wipe_env
     env.reset(seed=0)
     target = np.array([0.05, 0.0, 0.85])
@@ -130,8 +131,10 @@ def test_wipe_positions_refer_to_the_pad_centre(wipe_env):
     sim_env = env.sim_env
     corners = sim_env.robots[0].gripper["right"].important_geoms["corners"]
     face = np.mean([sim_env.sim.data.geom_xpos[sim_env.sim.model.geom_name2id(c)] for c in corners], axis=0)
+    axis = sim_env.sim.data.site_xmat[sim_env.robots[0].eef_site_id["right"]].reshape(3, 3)[:, 2]
     np.testing.assert_allclose(obs[:3], target, atol=0.02)
-    assert face[2] == pytest.approx(obs[2] - 0.015, abs=0.003)
+    assert np.degrees(np.arccos(-axis[2])) > 4.0  # the pad is tilted
+    np.testing.assert_allclose(obs[:3], face - 0.015 * axis, atol=1e-5)
     _, centroid, _ = sim_env._get_wipe_information()
     np.testing.assert_allclose(obs[-3:], centroid - obs[:3], atol=1e-5)  # pad centre to the dirt
 
@@ -161,7 +164,7 @@ def test_wipe_force_penalty_reads_the_primitives_largest_force(wipe_env):
 def test_wipe_marks_markers_while_robosuites_gate_would_stop_it(wipe_env):
     """robosuite 1.5 wipes nothing while a joint is near its limit; the fork, and maple-rl, do."""
     env = wipe_env
-    env.reset(seed=1)  # the first stroke of this scene runs a joint within 0.1 rad of its limit
+    env.reset(seed=2)  # this scene has dirt where a stroke toward the robot runs joint 6 to its limit
     sim_env = env.sim_env
     gated: list[int] = []
     before = [0]
@@ -173,7 +176,8 @@ def test_wipe_marks_markers_while_robosuites_gate_would_stop_it(wipe_env):
 
     env.control_step_hooks.append(count)
     try:
-        env.step(env.encode(env.task.plan_step(sim_env, 0)))
+        stroke = PlanStep("push", pos=np.array([0.0, 0.05, 0.80]), delta=np.array([-0.08, 0.0, 0.0]))
+        env.step(env.encode(stroke))
     finally:
         env.control_step_hooks.clear()
     assert sum(gated) > 0
@@ -199,3 +203,31 @@ def test_door_clamps_every_goal_to_the_original_box():
     positions = np.array([env.step((atomic, forward_down))[0][:3] for _ in range(5)])
     env.close()
     assert positions[:, 0].max() <= 0.055 and positions[:, 2].min() >= 0.895
+
+
+@pytest.mark.parametrize(
+    ("task", "step"),
+    [
+        ("door", PlanStep("reach_osc", pos=np.array([-0.10, -0.10, 1.00]))),
+        ("wipe", PlanStep("reach", pos=np.array([0.05, -0.10, 0.90]))),
+    ],
+)
+def test_position_only_tasks_hold_the_reset_orientation(task, step):
+    """Door and Wipe control position only (the original's OSC_POSITION): every command's orientation
+    goal is the end effector's at reset, about 8 degrees off vertical, and a reach keeps it, on both
+    simulation paths."""
+    orientations = []
+    for path in ("fast", "robosuite"):
+        env = maple_rl.make(task, sim_path=path)
+        env.reset(seed=0)
+        site = env.sim_env.robots[0].eef_site_id["right"]
+        reset = env.sim_env.sim.data.site_xmat[site].reshape(3, 3).copy()
+        env.step(env.encode(step))
+        after = env.sim_env.sim.data.site_xmat[site].reshape(3, 3).copy()
+        np.testing.assert_allclose(env.last_command.rotation(), reset, atol=1e-6)
+        env.close()
+        assert 6.0 < np.degrees(np.arccos(-reset[2, 2])) < 10.0  # tilted at reset, not straight down
+        turned = np.degrees(np.arccos(np.clip((np.trace(after @ reset.T) - 1.0) / 2.0, -1.0, 1.0)))
+        assert turned < 3.0
+        orientations.append(after)
+    np.testing.assert_allclose(orientations[0], orientations[1], atol=1e-4)

@@ -4,7 +4,9 @@ The original code used an OSC_POSITION_YAW controller: position and yaw are comm
 pitch are held so that the gripper points straight down. robosuite 1.5's OSC_POSE accepts absolute
 world-frame goals (`input_type="absolute"`, `input_ref_frame="world"`), so every low-level action
 here is an absolute goal: primitives give absolute targets, the atomic primitive adds its deltas
-to the current pose before commanding (see `primitives.atomic`).
+to the current pose before commanding (see `primitives.atomic`). Tasks without yaw control (the
+original's OSC_POSITION: Door, Wipe) command no orientation of their own: every goal holds the
+orientation the end effector had at reset, as the original's position-only controller keeps it.
 """
 
 from __future__ import annotations
@@ -90,12 +92,18 @@ def rotvec_of(rotation: np.ndarray) -> np.ndarray:
 
 @dataclass
 class Command:
-    """One low-level command: absolute position goal, absolute yaw, gripper (-1 open, +1 close, 0 hold)."""
+    """One low-level command: absolute position goal, absolute yaw, gripper (-1 open, +1 close, 0 hold);
+    `orientation`, where set, is the orientation goal instead of the down-pointing gripper at `yaw`."""
 
     pos: np.ndarray
     yaw: float
     gripper: float
+    orientation: np.ndarray | None = None
+
+    def rotation(self) -> np.ndarray:
+        """The orientation goal as a rotation matrix (end-effector axes in the world frame)."""
+        return yaw_rotation(self.yaw) if self.orientation is None else self.orientation
 
     def to_osc_action(self) -> np.ndarray:
         """The 7-d action of robosuite's Panda BASIC controller: position, axis-angle, gripper."""
-        return np.concatenate([self.pos, rotvec_of(yaw_rotation(self.yaw)), [self.gripper]])
+        return np.concatenate([self.pos, rotvec_of(self.rotation()), [self.gripper]])

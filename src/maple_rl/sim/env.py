@@ -84,7 +84,9 @@ class PrimitiveEnv(gym.Env):
         self.render_mode = "rgb_array" if render else render_mode
         self._slots = list(task.param_slots or range(PARAM_DIM))
         self.param_dim = len(self._slots)
-        self._eef_offset = np.asarray(task.eef_offset, dtype=float)
+        self._eef_offset = np.asarray(task.eef_offset, dtype=float)  # in the grip site's frame
+        # Without yaw control, the orientation every command holds: the end effector's at reset.
+        self._held_orientation: np.ndarray | None = None
 
         suite = import_robosuite()
         env_name, clutter_options = cluttered(task.robosuite_env, self.clutter, task.workspace)
@@ -157,7 +159,7 @@ class PrimitiveEnv(gym.Env):
         params = np.zeros(PARAM_DIM)
         params[self._slots] = compact
         if not self.task.controls_yaw:
-            params[YAW] = 0.0  # position-only control (the original's OSC_POSITION): yaw stays at reset
+            params[YAW] = 0.0  # position-only control (the original's OSC_POSITION): yaw is not commanded
         primitive = self.primitives[index]
         budget = self.horizon - self._steps if self.horizon_unit == "steps" else primitive.max_steps
         state = self._state = self.robot_state()
@@ -209,11 +211,14 @@ class PrimitiveEnv(gym.Env):
 
     # -- helpers -------------------------------------------------------------------------------
     def robot_state(self) -> RobotState:
-        """The end effector's position and yaw and the gripper's finger positions, from the simulator."""
+        """The end effector's position (at the task's reference point), yaw and finger positions."""
         data = self.sim_env.sim.data
+        rotation = self._site_rotation()
         return RobotState(
-            eef_pos=np.array(data.site_xpos[self._eef_site]) + self._eef_offset,
-            eef_yaw=yaw_of(np.array(data.site_xmat[self._eef_site]).reshape(3, 3)),
+            eef_pos=np.array(data.site_xpos[self._eef_site]) + rotation @ self._eef_offset,
+            # Without yaw control every goal holds the reset orientation, and no primitive waits for
+            # a yaw (the original's skills skip the check without orientation parameters): yaw 0.
+            eef_yaw=yaw_of(rotation) if self._held_orientation is None else 0.0,
             gripper_qpos=np.array(data.qpos[self._gripper_qpos]),
         )
 
@@ -246,7 +251,13 @@ class PrimitiveEnv(gym.Env):
         # robosuite 1.5's reset computes some observables (NutAssembly's and PickPlace's gripper-relative
         # object pose) before the values they read are cached, so they come out as zeros; the original
         # computed them from the state. A second pass reads them from the state.
-        return self.sim_env._get_observations(force_update=True)
+        observations = self.sim_env._get_observations(force_update=True)
+        self._held_orientation = None if self.task.controls_yaw else self._site_rotation()
+        return observations
+
+    def _site_rotation(self) -> np.ndarray:
+        """The grip site's current orientation (its axes in the world frame)."""
+        return np.array(self.sim_env.sim.data.site_xmat[self._eef_site]).reshape(3, 3)
 
     def command_gripper(self, gripper: float) -> None:
         """Ramp the gripper toward open (< 0) or closed (> 0), or hold it (0), from the next substep on."""
@@ -256,8 +267,10 @@ class PrimitiveEnv(gym.Env):
     def _apply(self, command: Command) -> RobotState:
         self.command_gripper(command.gripper)
         # The state after the previous control step (or the primitive's start) is still current.
-        goal = command.pos - self._eef_offset  # the grip site's goal
-        command = Command(goal, limited_yaw(command.yaw, self._state.eef_yaw), command.gripper)
+        yaw = limited_yaw(command.yaw, self._state.eef_yaw)
+        command = Command(command.pos, yaw, command.gripper, self._held_orientation)
+        # The grip site's goal: the reference point's, less its offset at the goal orientation.
+        command.pos = command.pos - command.rotation() @ self._eef_offset
         if self._fast is None:
             # A gripper without actuators (Wipe's WipingGripper) takes no gripper entry.
             self._obs, _, _, _ = self.sim_env.step(command.to_osc_action()[: self.sim_env.action_dim])
@@ -272,7 +285,7 @@ class PrimitiveEnv(gym.Env):
     def _observation(self) -> np.ndarray:
         # A gripper without joints (Wipe's WipingGripper) has no qpos/qvel observables.
         robot = [np.asarray(self._obs[key]) for key in ROBOT_KEYS if key in self._obs]
-        robot[0] = robot[0] + self._eef_offset  # robot0_eef_pos, at the task's reference point
+        robot[0] = robot[0] + self._site_rotation() @ self._eef_offset  # eef pos at the reference point
         return np.concatenate(robot + [self.task.object_state(self.sim_env, self._obs)]).astype(np.float32)
 
     def _parse_action(self, action: Any) -> tuple[int, np.ndarray]:

@@ -69,8 +69,9 @@ class Task(ABC):
     # Which slots of the full parameter layout (primitives/base.py) the action's parameter vector
     # fills, in order; None: all PARAM_DIM of them.
     param_slots: ClassVar[tuple[int, ...] | None] = None
-    # World offset from robosuite's grip site to the point that every position of the task (primitive
-    # targets, keypoints, controller limits, observed eef position) refers to.
+    # Offset from robosuite's grip site to the point that every position of the task (primitive
+    # targets, keypoints, controller limits, observed eef position) refers to, in the grip site's frame
+    # (the point turns with the gripper).
     eef_offset: ClassVar[tuple[float, float, float]] = (0.0, 0.0, 0.0)
 
     def configure_scene(self, env: Any) -> None:

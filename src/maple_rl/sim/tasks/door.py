@@ -24,9 +24,12 @@ LATCH_STEP = 0.4  # rad of handle arc per reach_osc step of the scripted plan (a
 MIN_LATCH_STEP = 0.25  # rad (at least: a shorter arc is within reach_osc's 2 cm of the lagging gripper)
 LATCH_MARGIN = 0.15  # rad the plan aims beyond UNLATCHED_ANGLE
 HINGE_STEP = 0.15  # rad of door arc per reach_osc step (larger pulls slip off the handle)
-# The Panda hand is about 20 cm long along its finger axis (world y here): grasping the handle 2 cm
-# toward the robot keeps the hand off the door panel, with the door-side finger behind the lever.
-GRASP_OFFSET = np.array([0.0, 0.02, 0.0])
+# The Panda hand is about 20 cm long along its finger axis (world y here) and reaches the door panel
+# when the fingers straddle the lever; the door-side finger clears the lever's edge by millimetres.
+# With the gripper held at its reset tilt (4-12 degrees), aiming 1 cm toward the robot, 1.5 cm
+# toward the lever's tip and 2 cm low keeps that finger behind the lever (on 57 of seeds 0-59; a
+# finger landing on the lever turns it down and the grasp closes on nothing).
+GRASP_OFFSET = np.array([-0.015, 0.01, -0.02])
 MAX_PLAN_STEPS = 20
 
 # MAPLE's Door bounds for every primitive, safe height 1.15; the controller clamps every goal,

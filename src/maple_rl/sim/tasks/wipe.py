@@ -5,7 +5,8 @@ state plus the wiper's contact flag, and its own reward. The scene (`scenes/wipe
 markers wiped the fork's way inside robosuite's `reward()`, which both simulation paths call after
 every control step. Control is position-only with P = 6 (the original's OSC_POSITION with the
 WipingGripper), and every position refers to the pad's centre, the fork's grip site: robosuite
-1.5's sits 1.5 cm lower, on the wiping face (`grippers/wiping_gripper.xml` of both).
+1.5's sits 1.5 cm further along the gripper's axis, on the wiping face (`grippers/wiping_gripper.xml`
+of both). The gripper holds its reset orientation, so the pad is tilted (see the scripted strokes).
 """
 
 from __future__ import annotations
@@ -20,19 +21,30 @@ from maple_rl.sim.tasks.base import PlanStep, Task
 
 NUM_MARKERS = 150
 TABLE_OFFSET = (0.05, 0.0, 0.8)
-PAD_CENTRE = (0.0, 0.0, 0.015)  # the fork's grip site (pad centre) from robosuite 1.5's (its face)
+# The fork's grip site (the pad's centre) from robosuite 1.5's (its wiping face), in their frame: 1.5 cm
+# back along the gripper's axis, whatever the gripper's tilt.
+PAD_CENTRE = (0.0, 0.0, -0.015)
 REACH_HEIGHT = 0.01  # the fork's reach term counts height above table + 0.01
 FORCE_LIMIT = 60.0  # N: above it the fork subtracts 0.01 per N of the primitive's largest force
 FORCE_SCALE = 100.0  # N: the force stage is F / 100 above the limit
 PRESS_MIN = 0.5  # N: between this and the limit (with contacts) the fork adds 0.001 per N
 PRESS_SCALE = 1000.0
-# Pad-centre z of the scripted strokes, the push's lowest start: the face 1.5 cm into the table top,
-# which presses it enough to wipe (pressing deeper stalls strokes on the table's friction).
-STROKE_HEIGHT = 0.80
-STROKE_LENGTH = 0.15  # m: markers this close to a stroke's first marker set its direction and end
-STROKE_BACKUP = 0.02  # m a stroke starts before its first marker
-STROKE_REACH = 0.03  # m a stroke sweeps beyond its last marker
-MAX_PLAN_STEPS = 40
+# The scripted strokes. The pad holds the reset orientation, its length along world y and its width
+# tilted 4-11 degrees, the edge toward the robot lowest: only a strip along that edge, 2-3 cm wide,
+# reaches below the markers' centres. So every stroke sweeps the pad's whole length toward the
+# robot (-x), which also keeps the tilt (a stroke away from the robot drags it to 15-35 degrees), in
+# pushes short enough that the strip moves less than its width per control step (markers are wiped
+# where the pad is at the end of each step).
+# Pad-centre z of every push's start and end. Pressed, the pad rests at about 0.816 with its low edge
+# 2-3 mm into the table top, so a push ends (within 2 cm) after 3-5 steps. Aimed at 0.80 the pushes
+# stall short of that and run all 20 steps (no scene of seeds 0-7 solved); aimed at 0.81 they press
+# less and need more strokes (6 of 8 solved, against 8 of 8).
+STROKE_HEIGHT = 0.805
+STROKE_STEP = 0.03  # m toward the robot per push
+BAND_HALF_WIDTH = 0.05  # m of world y about the pad's centre that a stroke wipes (the pad's is 0.06)
+STROKE_BACKUP = 0.02  # m a stroke starts beyond its band's farthest marker
+ON_TABLE = 0.83  # pad-centre z below which the pad is pressed on the table and a stroke goes on
+MAX_PLAN_STEPS = 120
 
 # MAPLE's Wipe bounds; the controller clamps every goal to the base box (MAPLE's train.py, wipe).
 WIPE_BOX = ((-0.10, -0.30, 0.75), (0.20, 0.30, 1.00))
@@ -109,7 +121,7 @@ class Wipe(Task):
         (robosuite's last 3 measured from its grip site; 0 once all is wiped, as in both)."""
         state = np.array(obs["object-state"], dtype=float)
         if len(env.wiped_markers) < env.num_markers:
-            state[-3:] -= np.asarray(PAD_CENTRE)
+            state[-3:] -= self.pad_centre(env) - env._get_eef_xpos("right")
         return np.concatenate([np.atleast_1d(obs["robot0_contact"]).astype(float), state])
 
     def keypoints(self, env: Any) -> dict[str, list[np.ndarray] | None]:
@@ -160,26 +172,33 @@ class Wipe(Task):
         return {"half": wiped >= 0.5, "done": self.success(env)}
 
     def plan_step(self, env: Any, step: int) -> PlanStep | None:
-        """Press the wiper on the table and stroke from the nearest remaining marker through the
-        farthest one within a stroke's reach, recomputed from the markers each step."""
+        """Stroke the pad toward the robot, one short push at a time, while remaining markers lie
+        ahead of it within its length; otherwise start a stroke at the far end of the band of world y
+        that holds the most remaining markers. Recomputed from the markers and the pad each step."""
         if self.success(env) or step >= MAX_PLAN_STEPS:
             return None
         remaining = self._remaining(env)
-        eef = self.pad_centre(env)
-        start = remaining[np.argmin(np.linalg.norm(remaining[:, :2] - eef[:2], axis=1))]
-        reachable = np.linalg.norm(remaining[:, :2] - start[:2], axis=1) <= STROKE_LENGTH
-        end = remaining[reachable][np.argmax(np.linalg.norm(remaining[reachable][:, :2] - start[:2], axis=1))]
-        direction = end[:2] - start[:2]
-        length = float(np.linalg.norm(direction))
-        unit = direction / length if length > 1e-6 else np.array([1.0, 0.0])
-        begin = np.array([*(start[:2] - STROKE_BACKUP * unit), STROKE_HEIGHT])
-        delta = np.array([*((length + STROKE_BACKUP + STROKE_REACH) * unit), 0.0])
-        return PlanStep("push", pos=begin, delta=delta)
+        pad = self.pad_centre(env)
+        ahead = remaining[(np.abs(remaining[:, 1] - pad[1]) <= BAND_HALF_WIDTH) & (remaining[:, 0] < pad[0])]
+        if pad[2] < ON_TABLE and len(ahead):
+            # Go on from where the pad is (a start it is at needs no approach), re-centred on the band.
+            begin = np.array([pad[0], pad[1], STROKE_HEIGHT])
+            centre = 0.5 * (ahead[:, 1].min() + ahead[:, 1].max())
+        else:
+            # The best band has a marker on its lower edge: try the band above each marker.
+            above = remaining[None, :, 1] - remaining[:, 1, None]
+            inside = (above >= 0.0) & (above <= 2.0 * BAND_HALF_WIDTH)
+            band = remaining[inside[int(np.argmax(inside.sum(axis=1)))]]
+            centre = 0.5 * (band[:, 1].min() + band[:, 1].max())
+            begin = np.array([band[:, 0].max() + STROKE_BACKUP, centre, STROKE_HEIGHT])
+        end = np.array([begin[0] - STROKE_STEP, centre, STROKE_HEIGHT])
+        return PlanStep("push", pos=begin, delta=end - begin)
 
     @staticmethod
     def pad_centre(env: Any) -> np.ndarray:
-        """World position of the pad's centre (the fork's grip site)."""
-        return env._get_eef_xpos("right") + np.asarray(PAD_CENTRE)
+        """World position of the pad's centre (the fork's grip site), on the pad as it is tilted."""
+        rotation = env.sim.data.site_xmat[env.robots[0].eef_site_id["right"]].reshape(3, 3)
+        return env._get_eef_xpos("right") + rotation @ np.asarray(PAD_CENTRE)
 
     @staticmethod
     def _remaining(env: Any) -> np.ndarray:
