@@ -12,6 +12,7 @@ import maple_rl
 from maple_rl.training import apply_overrides, load_preset, train
 from maple_rl.training.async_collector import AsyncCollector, collection_request, pinned_cpus
 from maple_rl.training.checkpoint import load_checkpoint
+from maple_rl.training.run_log import MACHINE_COLUMNS
 from maple_rl.training.setup import build_agent
 
 ASYNC_TOY = {
@@ -24,10 +25,7 @@ ASYNC_TOY = {
 
 def _rows(run_dir):
     with (run_dir / "progress.csv").open() as f:
-        return [
-            {k: v for k, v in row.items() if not k.startswith(("time/", "wall", "mem/"))}
-            for row in csv.DictReader(f)
-        ]
+        return [{k: v for k, v in row.items() if k not in MACHINE_COLUMNS} for row in csv.DictReader(f)]
 
 
 def test_async_run_fills_the_replay_and_resumes_bit_for_bit(tmp_path):

@@ -32,12 +32,16 @@ def test_reach_ends_within_2cm_of_random_targets(lift_env):
         params[:3] = rng.uniform([-0.5, -1, -1], [1, 1, 1])
         target = env.task.workspace.to_position("reach", params[:3])
         assert np.all(target >= low) and np.all(target <= high)
+        cube = cube_pos(env)
+        if np.linalg.norm(target[:2] - cube[:2]) < 0.06 and target[2] < cube[2] + 0.04:
+            continue  # the fingers would land on the cube: a collision, not a reach error
         _, _, _, _, info = env.step((env.primitive_names.index("reach"), params))
         assert info["low_level_steps"] <= 15
         error = np.linalg.norm(env.robot_state().eef_pos - target)
         assert info["primitive_completed"] == (error <= 0.02)
         errors.append(error)
     # A reach that runs out of its 15 steps stops on the last stretch of its descent.
+    assert len(errors) >= 10
     assert np.mean(np.array(errors) <= 0.02) >= 0.9 and max(errors) <= 0.03
 
 

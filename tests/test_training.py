@@ -19,7 +19,7 @@ from maple_rl.training.checkpoint import load_checkpoint
 from maple_rl.training.collector import Collector, build_prior
 from maple_rl.training.config import PriorConfig
 from maple_rl.training.interrupts import deferred_interrupts
-from maple_rl.training.run_log import TIME_COLUMNS
+from maple_rl.training.run_log import MACHINE_COLUMNS
 
 
 def toy_smoke(**overrides):
@@ -156,7 +156,7 @@ def test_interrupted_and_resumed_run_equals_an_uninterrupted_one(tmp_path, monke
     train(resume=interrupted)
 
     def comparable(rows):
-        return [{k: v for k, v in row.items() if k not in TIME_COLUMNS} for row in rows]
+        return [{k: v for k, v in row.items() if k not in MACHINE_COLUMNS} for row in rows]
 
     assert comparable(read_rows(interrupted)) == comparable(read_rows(straight))
     assert len(read_rows(straight)) == 4

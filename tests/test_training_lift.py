@@ -12,6 +12,7 @@ from maple_rl.errors import UserError
 from maple_rl.training import apply_overrides, evaluate_run, load_preset, train
 from maple_rl.training.checkpoint import load_checkpoint
 from maple_rl.training.evaluation import export_policy, record_video
+from maple_rl.training.run_log import MACHINE_COLUMNS
 
 # The smoke preset with budgets cut further: each epoch costs a few seconds of simulation.
 LIFT_SMOKE = {"warmup_steps": "40", "expl_steps_per_epoch": "40", "eval_steps": "40", "eval_every": "1"}
@@ -23,10 +24,7 @@ def read_rows(run_dir):
 
 
 def without_timing(rows):
-    return [
-        {k: v for k, v in row.items() if not k.startswith(("time/", "mem/")) and k != "wall_time_s"}
-        for row in rows
-    ]
+    return [{k: v for k, v in row.items() if k not in MACHINE_COLUMNS} for row in rows]
 
 
 def test_lift_smoke_run_checkpoints_resumes_and_evaluates(tmp_path):

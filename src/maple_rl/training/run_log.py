@@ -26,6 +26,8 @@ TRAIN_COLUMNS = [
 ]
 TIME_COLUMNS = ["wall_time_s", "time/explore_s", "time/train_s", "time/eval_s"]
 MEMORY_COLUMNS = ["mem/rss_mb", "mem/collector_rss_mb"]
+# What depends on the machine and its load, not on the run: a resumed run may differ only in these.
+MACHINE_COLUMNS = [*TIME_COLUMNS, *MEMORY_COLUMNS]
 
 
 def resident_mb(pid: int | None = None) -> float | None:
