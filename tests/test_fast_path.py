@@ -113,9 +113,7 @@ def test_fast_path_matches_robosuite_stepping(task: str) -> None:
                 assert_bookkeeping_in_sync(fast, reference)
             assert_law_matches_robosuite_osc(fast, rng)
         deviations = f"eef {max(eef_deviation):.2e} m, objects {max(object_deviation):.2e} m"
-        print(
-            f"{task}: {compared} primitives compared, max deviation {deviations}; {parted} parted at a contact"
-        )
+        print(f"{task}: {compared} primitives compared, max deviation {deviations}; {parted} parted")
         assert max(eef_deviation) < EEF_TOLERANCE
         assert max(object_deviation) < OBJECT_TOLERANCE
         assert parted <= 1 and compared >= episodes * primitives // 2
