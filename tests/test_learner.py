@@ -13,21 +13,20 @@ import numpy as np
 import pytest
 import torch
 
-from maple_rl.learner import Batch, HybridSAC, ReplayBuffer, SACConfig, UpdateNoise, networks
-from maple_rl.learner.kernels import relu_backward_, relu_masked_rows, scalar_output
-from maple_rl.learner.networks import (
-    MemberWeights,
-    StackedMLP,
-    StackedMLPFunction,
-    split_gaussian,
-    tanh_gaussian_log_prob,
-)
-from maple_rl.learner.policy_objective import PolicyObjective, tanh_gaussian_sample
-from maple_rl.learner.precision import BF16_OVERRIDE, ISA_FLAGS, cpu_has_bf16, cpu_info
+from maple_rl.learner import Batch, HybridSAC, ReplayBuffer, SACConfig, UpdateNoise, sac
+from maple_rl.learner.cpu import policy_objective, stacked
+from maple_rl.learner.cpu.cpuinfo import BF16_OVERRIDE, ISA_FLAGS, cpu_has_bf16, cpu_info
+from maple_rl.learner.cpu.kernels import CpuKernels
+from maple_rl.learner.cpu.policy_objective import PolicyObjective, tanh_gaussian_sample
+from maple_rl.learner.cpu.relu import relu_backward_, relu_masked_rows, scalar_output
+from maple_rl.learner.cpu.stacked import FusedStackedMLP, StackedMLPFunction
+from maple_rl.learner.cpu.threads import one_thread, resolve_threads
+from maple_rl.learner.cpu.weight_cache import MemberWeights
+from maple_rl.learner.kernels import PlainKernels
+from maple_rl.learner.networks import StackedMLP, split_gaussian, tanh_gaussian_log_prob
 from maple_rl.learner.reference import ReferenceHybridSAC
-from maple_rl.learner.sac import LOSS_KEYS
+from maple_rl.learner.sac import LOSS_KEYS, select_kernels
 from maple_rl.learner.thread_invariance import update_is_thread_invariant
-from maple_rl.learner.threads import one_thread, resolve_threads
 
 OBS_DIM, K, P, BATCH = 21, 5, 7, 256  # MAPLE's Lift sizes, a smaller batch and width for speed
 NETWORK_LOSSES = {
@@ -77,7 +76,9 @@ def reference_gradients(reference: ReferenceHybridSAC, losses: dict) -> dict[str
     return grads
 
 
-def compare_with_reference(precision: str, seed: int) -> tuple[dict[str, float], dict[str, float]]:
+def compare_with_reference(
+    precision: str, seed: int, kernels: str = "auto"
+) -> tuple[dict[str, float], dict[str, float]]:
     """(relative loss errors, per-network gradient cosine similarities) of one update's losses.
 
     Compared after 20 fp32 updates at a high learning rate: at initialisation Q outputs are about 1e-3,
@@ -86,7 +87,7 @@ def compare_with_reference(precision: str, seed: int) -> tuple[dict[str, float],
     trained = make_agent("fp32", seed, lr=1e-3)
     for step in range(20):
         trained.update(random_batch(100 + step))
-    agent = make_agent(precision, seed)
+    agent = make_agent(precision, seed, kernels=kernels)
     agent.load_state_dict(trained.state_dict())
     agent.set_epoch(300)  # non-zero parameter entropy target, so the alpha_p loss is not trivially 0
     with torch.no_grad():  # non-zero temperatures
@@ -118,9 +119,10 @@ def compare_with_reference(precision: str, seed: int) -> tuple[dict[str, float],
     return loss_errors, cosines
 
 
-def test_fp32_losses_and_gradients_match_the_reference():
+@pytest.mark.parametrize("kernels", ["auto", "plain"])  # the CPU machinery; plain torch ops
+def test_fp32_losses_and_gradients_match_the_reference(kernels):
     """One update's five losses and each network's gradients equal those of learner/losses.py (fp32)."""
-    loss_errors, cosines = compare_with_reference("fp32", seed=0)
+    loss_errors, cosines = compare_with_reference("fp32", seed=0, kernels=kernels)
     assert max(loss_errors.values()) < 1e-6, loss_errors
     assert min(cosines.values()) > 0.999999, cosines
 
@@ -131,6 +133,15 @@ def test_bf16_losses_and_gradients_stay_close_to_the_fp32_reference():
     # Documented bf16 tolerance: losses within 5e-4 relative, each network's gradient cosine >= 0.9999
     # (measured over seeds 0-2: losses within 8e-5, cosines >= 0.99997).
     loss_errors, cosines = compare_with_reference("bf16", seed=1)
+    assert max(loss_errors.values()) < 5e-4, loss_errors
+    assert min(cosines.values()) >= 0.9999, cosines
+
+
+def test_plain_bf16_autocast_stays_close_to_the_fp32_reference(monkeypatch):
+    """The plain kernels' bf16 (torch.autocast, as on a GPU) within the same tolerance as the CPU's."""
+    # Without bf16 units torch still computes bf16 matmuls, slowly; only the hardware check refuses them.
+    monkeypatch.setattr(sac, "use_bf16", lambda precision, device: precision == "bf16")
+    loss_errors, cosines = compare_with_reference("bf16", seed=1, kernels="plain")
     assert max(loss_errors.values()) < 5e-4, loss_errors
     assert min(cosines.values()) >= 0.9999, cosines
 
@@ -149,9 +160,10 @@ def test_cpu_info_names_the_cpu_and_its_instruction_set():
     assert info["cpu_model"] and info["cpu_isa"] in (*ISA_FLAGS, "other")
 
 
-def test_fp32_updates_match_the_reference_step_for_step():
+@pytest.mark.parametrize("kernels", ["auto", "plain"])
+def test_fp32_updates_match_the_reference_step_for_step(kernels):
     """Three updates of HybridSAC and of the reference on learner/losses.py: same losses, same weights."""
-    agent = make_agent("fp32", seed=2)
+    agent = make_agent("fp32", seed=2, kernels=kernels)
     reference = ReferenceHybridSAC(agent)
     for step in range(3):
         batch, noise = random_batch(10 + step), fixed_noise(20 + step)
@@ -163,6 +175,27 @@ def test_fp32_updates_match_the_reference_step_for_step():
             torch.testing.assert_close(mine, ref, rtol=1e-5, atol=1e-7)
     torch.testing.assert_close(agent.log_alpha_s, reference.log_alpha_s.detach())
     torch.testing.assert_close(agent.log_alpha_p, reference.log_alpha_p.detach())
+
+
+def test_plain_kernels_touch_nothing_of_the_cpu_machinery(monkeypatch):
+    # sac.kernels=plain, and "auto" on every device but the CPU: plain torch ops, correct anywhere.
+    def refuse(*_args, **_kwargs):
+        raise AssertionError("the plain kernels called the CPU machinery")
+
+    monkeypatch.setattr(stacked, "linear", refuse)
+    monkeypatch.setattr(stacked.StackedMLPFunction, "apply", refuse)
+    monkeypatch.setattr(policy_objective, "_numba_kernels", refuse)
+    with pytest.raises(AssertionError, match="CPU machinery"):  # the patches reach the CPU kernels
+        make_agent("fp32").update(random_batch(0))
+    agent = make_agent("fp32", kernels="plain")
+    assert type(agent.kernels) is PlainKernels and type(agent.q) is StackedMLP
+    stats = agent.update(random_batch(0))
+    assert all(math.isfinite(value) for value in stats.values()), stats
+    agent.act(np.zeros(OBS_DIM, np.float32))
+    agent.act(np.zeros((3, OBS_DIM), np.float32), deterministic=True)
+    assert type(select_kernels("auto", torch.device("cuda"), torch.float32)) is PlainKernels
+    assert type(select_kernels("auto", torch.device("cpu"), torch.float32)) is CpuKernels
+    assert type(select_kernels("plain", torch.device("cpu"), torch.float32)) is PlainKernels
 
 
 def test_compiled_networks_give_the_same_updates():
@@ -332,13 +365,21 @@ def test_cached_compute_weights_follow_every_change_of_the_parameters():
     agent.load_state_dict(state)
     restored, _ = outputs_and_rebuilt()
     assert all(torch.equal(a, b) for a, b in zip(restored, before, strict=True))
+    copied = copy.deepcopy(agent)  # a copy's optimizer steps reach the copy's cached weights
+    invalidations = copied.q.weight_cache.invalidations
+    copied.update(random_batch(5))
+    assert copied.q.weight_cache.invalidations == invalidations + 1
+    agent = copied
+    after, rebuilt = outputs_and_rebuilt()
+    assert all(torch.equal(a, b) for a, b in zip(after, rebuilt, strict=True))
+    assert not any(torch.equal(a, b) for a, b in zip(after, restored, strict=True))
 
 
 @pytest.mark.parametrize("shared_input", [True, False])
 def test_stacked_mlp_hand_written_backward_matches_finite_differences(shared_input):
     # fp64 gradcheck of the one-node forward/backward: weights, biases and inputs, trainable or frozen.
     torch.manual_seed(0)
-    net = StackedMLP(3, 5, 4, 8, 2, 0.5, torch.float64).double()
+    net = FusedStackedMLP(3, 5, 4, 8, 2, 0.5, torch.float64).double()
     for param in net.parameters():
         param.data.normal_()
     shape = (6, 5) if shared_input else (3, 6, 5)
@@ -350,10 +391,11 @@ def test_stacked_mlp_hand_written_backward_matches_finite_differences(shared_inp
     assert torch.autograd.gradcheck(apply, (x, *[p.detach() for p in params]))
 
 
-def test_constant_rows_ride_along_without_changing_outputs_or_gradients():
+@pytest.mark.parametrize("network", [StackedMLP, FusedStackedMLP])
+def test_constant_rows_ride_along_without_changing_outputs_or_gradients(network):
     # The target's rows evaluated in the policy's matmuls must not leak into its gradients.
     torch.manual_seed(3)
-    net = StackedMLP(3, 5, 4, 8, 2, 0.5, torch.float64).double()
+    net = network(3, 5, 4, 8, 2, 0.5, torch.float64).double()
     x = torch.randn(6, 5, dtype=torch.float64)
     constants = [torch.randn(rows, 5, dtype=torch.float64) for rows in (0, 2, 3)]
     out, constant_outputs = net.forward_with_constants(x, constants)
@@ -370,20 +412,27 @@ def test_constant_rows_ride_along_without_changing_outputs_or_gradients():
 
 
 def test_frozen_critic_minimum_and_its_x_gradient_match_autograd(monkeypatch):
-    monkeypatch.setattr(networks, "CHUNK_ROWS", 3)  # 7 rows: chunks of 3, 3 and 1
+    # The CPU's minimum and x gradient without autograd against the plain network's, differentiated.
+    monkeypatch.setattr(stacked, "CHUNK_ROWS", 3)  # 7 rows: chunks of 3, 3 and 1
     torch.manual_seed(1)
-    critic = StackedMLP(2, 5, 1, 8, 2, 0.5, torch.float64).double()
-    for param in critic.parameters():
+    plain = StackedMLP(2, 5, 1, 8, 2, 0.5, torch.float64).double()
+    for param in plain.parameters():
         param.data.normal_()
+    critic = FusedStackedMLP(2, 5, 1, 8, 2, 0.5, torch.float64).double()
+    critic.load_state_dict(plain.state_dict())
     prefix, x = (
         torch.randn(7, 3, dtype=torch.float64),
         torch.randn(7, 2, dtype=torch.float64, requires_grad=True),
     )
-    both = critic(torch.cat([prefix, x], -1))[..., 0]
+    both = plain(torch.cat([prefix, x], -1))[..., 0]
     assert 0 < (both[0] < both[1]).sum() < 7  # each member gives the minimum of some rows
-    (expected_x_grad,) = torch.autograd.grad(both.min(0).values.sum(), x)
-    values, x_grad = critic.frozen_min(prefix, x)
-    torch.testing.assert_close(values, both.min(0).values, rtol=1e-12, atol=1e-12)
+    expected = plain.frozen_min(prefix, x)
+    torch.testing.assert_close(expected, both.min(0).values, rtol=0, atol=0)
+    expected.sum().backward()
+    assert all(param.grad is None for param in plain.parameters())  # frozen: x's gradient only
+    expected_x_grad = x.grad
+    values, x_grad = critic.frozen_min_with_x_grad(prefix, x)
+    torch.testing.assert_close(values, expected, rtol=1e-12, atol=1e-12)
     torch.testing.assert_close(x_grad, expected_x_grad, rtol=1e-12, atol=1e-12)
     assert not values.requires_grad and all(param.grad is None for param in critic.parameters())
 
@@ -477,7 +526,7 @@ def test_bf16_update_is_bit_identical_at_one_and_two_threads():
 
 
 def test_acting_runs_on_one_thread_and_restores_the_learners_count(monkeypatch):
-    # Acting between simulator steps must not wake a second thread (5-8 ms a matmul on a busy CPU).
+    # Acting between simulator steps must not wake a second thread (it waits for a busy CPU).
     agent = make_agent("fp32")
     seen = []
     monkeypatch.setattr(agent, "_task_log_probs", lambda *a: seen.append(torch.get_num_threads()) or 1 / 0)

@@ -1,6 +1,7 @@
 """Training configs, presets and overrides; the run directory; exact resume; checkpoints; evaluation; CLI."""
 
 import csv
+import dataclasses
 import json
 import os
 import signal
@@ -17,7 +18,7 @@ from maple_rl.learner import HybridSAC
 from maple_rl.training import apply_overrides, evaluate_run, load_agent, load_preset, train
 from maple_rl.training.checkpoint import load_checkpoint
 from maple_rl.training.collector import Collector, build_prior
-from maple_rl.training.config import PriorConfig
+from maple_rl.training.config import PriorConfig, config_from_dict
 from maple_rl.training.interrupts import deferred_interrupts
 from maple_rl.training.run_log import TIME_COLUMNS
 
@@ -87,6 +88,14 @@ def test_bad_fields_values_and_presets_raise_listing_the_valid_ones():
         apply_overrides(load_preset("maple"), {"seed": "1.5"})
     with pytest.raises(ValueError, match="budget_unit must be one of steps, primitives"):
         apply_overrides(load_preset("maple"), {"budget_unit": "episodes"})
+
+
+def test_config_json_of_older_versions_still_loads():
+    # sac.num_threads is gone (torch_threads always set a run's threads): an old config.json ignores it.
+    saved = dataclasses.asdict(load_preset("smoke"))
+    saved["sac"]["num_threads"] = 1
+    assert config_from_dict(saved) == load_preset("smoke")
+    assert saved["sac"]["num_threads"] == 1  # the caller's data is left as it was
 
 
 def test_run_directory_has_the_documented_format(tmp_path):
@@ -300,7 +309,7 @@ def test_ctrl_c_in_the_cli_saves_the_last_epoch_and_exits_cleanly(tmp_path, stop
 def test_the_command_line_runs_with_tcmalloc_unless_told_not_to():
     code = (
         "from maple_rl.cli.main import preload_tcmalloc; preload_tcmalloc(); "
-        "from maple_rl.learner.allocator import loaded_allocator; print(loaded_allocator())"
+        "from maple_rl.learner.cpu.allocator import loaded_allocator; print(loaded_allocator())"
     )
     for opt_out, expected in (("1", "tcmalloc"), ("0", "system")):
         env = {key: value for key, value in os.environ.items() if key != "LD_PRELOAD"}

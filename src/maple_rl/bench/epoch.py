@@ -29,9 +29,9 @@ from pathlib import Path
 
 from maple_rl.errors import UserError
 from maple_rl.learner import ReplayBuffer
-from maple_rl.learner.allocator import loaded_allocator
-from maple_rl.learner.precision import cpu_info
-from maple_rl.learner.threads import resolve_threads
+from maple_rl.learner.cpu.allocator import loaded_allocator
+from maple_rl.learner.cpu.cpuinfo import cpu_info
+from maple_rl.learner.cpu.threads import resolve_threads
 from maple_rl.training.checkpoint import load_checkpoint
 from maple_rl.training.config import apply_overrides, load_preset
 

@@ -18,17 +18,19 @@ import torch
 
 from maple_rl.errors import UserError
 from maple_rl.learner import HybridSAC, ReplayBuffer, SACConfig, UpdateNoise
-from maple_rl.learner.allocator import loaded_allocator
-from maple_rl.learner.precision import bf16_supported, cpu_info
+from maple_rl.learner.cpu.allocator import loaded_allocator, retain_freed_memory
+from maple_rl.learner.cpu.cpuinfo import cpu_info
+from maple_rl.learner.cpu.threads import resolve_threads, set_threads
+from maple_rl.learner.precision import bf16_supported
 from maple_rl.learner.reference import ReferenceHybridSAC
 from maple_rl.learner.sac import LOSS_KEYS
-from maple_rl.learner.threads import resolve_threads
 
 OBS_DIM, NUM_PRIMITIVES, PARAM_DIM = 21, 5, 7
 REPLAY_SIZE = 20_000
-# Updates before timing: oneDNN compiles a kernel the first time it meets a matmul shape (about 1 ms),
-# and the frozen critics' row split (`StackedMLP.frozen_min`) meets most of its padded sizes in the
-# first few dozen updates; an epoch's 1,000 updates pay that once.
+# Updates before timing: oneDNN compiles a kernel the first time it meets a matmul shape
+# (docs/performance.md#learner-the-update), and the frozen critics' row split
+# (`FusedStackedMLP.frozen_min_with_x_grad`) meets most of its padded sizes in the first few dozen
+# updates; an epoch's 1,000 updates pay that once.
 WARMUP_UPDATES = 30
 ROUND_UPDATES = 5  # updates per learner per alternating round
 
@@ -85,8 +87,12 @@ def run_learner_bench(args: argparse.Namespace) -> dict:
     torch.manual_seed(args.seed)
     if args.threads < 0:
         raise UserError(f"--threads must be 0 (auto) or a positive count, got {args.threads}")
-    # Both learners run with the same torch threads (one by default, as the original code was run).
-    config = SACConfig(precision=args.precision, num_threads=resolve_threads(args.threads))
+    # The process settings a training run makes: both learners on the same torch threads (one by
+    # default, as the original code was run), glibc keeping freed memory for the updates on the CPU.
+    set_threads(resolve_threads(args.threads))
+    if device.type == "cpu":
+        retain_freed_memory()
+    config = SACConfig(precision=args.precision)
     agent = HybridSAC(OBS_DIM, NUM_PRIMITIVES, PARAM_DIM, config, device)
     reference = ReferenceHybridSAC(agent)
     replay = filled_replay(args.seed)
@@ -127,6 +133,7 @@ def run_learner_bench(args: argparse.Namespace) -> dict:
         "reference_cpu_ms": round(cpu_ms["reference"], 2),
         "speedup_cpu": round(cpu_ms["reference"] / cpu_ms["optimized"], 3),
         "precision": "bf16" if agent.bf16 else "fp32",
+        "kernels": agent.kernels.name,
         "bf16_hardware": bf16_supported(device),
         "device": str(device),
         **cpu_info(),

@@ -11,7 +11,7 @@ import numpy as np
 
 import maple_rl
 from maple_rl.errors import UserError
-from maple_rl.learner.precision import cpu_info
+from maple_rl.learner.cpu.cpuinfo import cpu_info
 from maple_rl.sim.env import PrimitiveEnv
 
 WARMUP_PRIMITIVES = 5  # numba JIT and robosuite's first-use compilation

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from maple_rl.errors import UserError
 
 PRECISIONS = ("auto", "bf16", "fp32")
+KERNELS = ("auto", "plain")
 
 
 @dataclass
@@ -31,12 +32,18 @@ class SACConfig:
     param_entropy_initial: float = 0.0
     param_entropy_final: float = -1.0
     precision: str = "auto"  # "auto" (bf16 where the hardware has it), "bf16" or "fp32"
-    compile: bool = False  # torch.compile the network forwards (measured slower on the project CPUs)
-    num_threads: int = 1  # torch.set_num_threads at construction; 0 leaves torch's setting alone
+    # "auto": the CPU machinery of learner/cpu on a CPU, plain torch ops on other devices; "plain":
+    # plain torch ops everywhere (learner/kernels.py)
+    kernels: str = "auto"
+    # torch.compile the network forwards: the same updates, but inductor's kernels replace the fused
+    # oneDNN calls, which is slower on a CPU (docs/performance.md#where-an-updates-time-goes)
+    compile: bool = False
 
     def __post_init__(self) -> None:
         if self.precision not in PRECISIONS:
             raise UserError(f"sac.precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
+        if self.kernels not in KERNELS:
+            raise UserError(f"sac.kernels must be one of {', '.join(KERNELS)}, got {self.kernels!r}")
         for name in ("hidden_size", "num_layers", "batch_size"):
             if getattr(self, name) < 1:
                 raise UserError(f"sac.{name} must be a positive integer, got {getattr(self, name)}")

@@ -25,7 +25,8 @@ class UpdateNoise:
         def normal(*shape: int) -> Tensor:
             return torch.randn(*shape, device=device, generator=generator)
 
-        # -log(-log U): torch's exponential_ is a scalar loop on the CPU, 5x slower than rand and two logs.
+        # -log(-log U): torch's exponential_ is a scalar loop on the CPU, slower than rand and two logs
+        # (docs/performance.md#learner-the-update).
         uniform = torch.rand(batch_size, num_primitives, device=device, generator=generator)
         return UpdateNoise(
             policy_eps=normal(num_primitives, batch_size, param_dim),

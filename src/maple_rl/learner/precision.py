@@ -1,56 +1,11 @@
-"""Which arithmetic the learner uses: bf16 autocast where the hardware runs it fast, else fp32."""
+"""Which arithmetic the learner uses: bf16 compute where the hardware runs it fast, else fp32."""
 
 from __future__ import annotations
-
-import functools
-import os
-import platform
 
 import torch
 
 from maple_rl.errors import UserError
-
-# CPU flags of bf16 matrix units (AMX on Sapphire Rapids and later, AVX512-BF16 on Cooper Lake and later).
-BF16_CPU_FLAGS = ("amx_bf16", "avx512_bf16")
-# The instruction sets reported with every measurement, fastest first (the first one the CPU has).
-ISA_FLAGS = ("amx_bf16", "avx512_bf16", "avx512f", "avx2")
-# "0" hides the CPU's bf16 units from the learner (tests of the fp32-only paths on any CPU).
-BF16_OVERRIDE = "MAPLE_RL_CPU_BF16"
-
-
-@functools.cache
-def _cpuinfo() -> tuple[str, frozenset[str]]:
-    """(model name, flags) from /proc/cpuinfo; empty where it cannot be read."""
-    model, flags = "", frozenset()
-    try:
-        with open("/proc/cpuinfo") as cpuinfo:
-            for line in cpuinfo:
-                key, _, value = line.partition(":")
-                if key.strip() == "model name" and not model:
-                    model = value.strip()
-                elif key.strip() == "flags" and not flags:
-                    flags = frozenset(value.split())
-    except OSError:
-        pass
-    return model or platform.processor() or platform.machine(), flags
-
-
-def cpu_isa() -> str:
-    """The CPU's fastest instruction set of ISA_FLAGS (e.g. "amx_bf16", "avx2"), or "other"."""
-    flags = _cpuinfo()[1]
-    return next((flag for flag in ISA_FLAGS if flag in flags), "other")
-
-
-def cpu_has_bf16() -> bool:
-    """Whether the CPU has a bf16 matrix instruction set (MAPLE_RL_CPU_BF16=0 says it has none)."""
-    if os.environ.get(BF16_OVERRIDE) == "0":
-        return False
-    return any(flag in _cpuinfo()[1] for flag in BF16_CPU_FLAGS)
-
-
-def cpu_info() -> dict[str, object]:
-    """Where a measurement ran: the CPU's model, its fastest instruction set, whether it has bf16 units."""
-    return {"cpu_model": _cpuinfo()[0], "cpu_isa": cpu_isa(), "cpu_bf16": cpu_has_bf16()}
+from maple_rl.learner.cpu.cpuinfo import cpu_has_bf16, cpu_isa, cpu_model
 
 
 def bf16_supported(device: torch.device) -> bool:
@@ -61,7 +16,7 @@ def bf16_supported(device: torch.device) -> bool:
 
 
 def use_bf16(precision: str, device: torch.device) -> bool:
-    """Resolve a precision setting ("auto", "bf16", "fp32") to whether bf16 autocast is on.
+    """Resolve a precision setting ("auto", "bf16", "fp32") to whether the networks compute in bf16.
 
     "bf16" on a device without bf16 units is an error: oneDNN has no bf16 kernels there.
     """
@@ -71,7 +26,7 @@ def use_bf16(precision: str, device: torch.device) -> bool:
         return False
     if precision == "bf16":
         if not bf16_supported(device):
-            where = f"this CPU ({_cpuinfo()[0]}, {cpu_isa()})" if device.type == "cpu" else str(device)
+            where = f"this CPU ({cpu_model()}, {cpu_isa()})" if device.type == "cpu" else str(device)
             raise UserError(
                 f"sac.precision 'bf16' needs bf16 hardware (AMX-BF16 or AVX512-BF16 on a CPU, or a GPU "
                 f"with bf16), and {where} has none; use 'auto' (fp32 here) or 'fp32'"

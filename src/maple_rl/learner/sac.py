@@ -1,18 +1,19 @@
 """Hybrid SAC (MAPLE): a task policy over K primitives, K parameter policies, twin Q, two temperatures.
 
 The update is the original MAPLE loss as `maple_rl.learner.losses` writes it (full expectation over
-primitives for the policy and temperature losses, one sampled (k', x') for the Q target), computed fast:
-- the K parameter heads and the twin Q functions are stacked networks, one autograd node each;
-- on the policy path Q is frozen and only its minimum is differentiated, into the parameters x
-  (`StackedMLP.frozen_min`), and the policy objective over all K heads, sample and tanh correction
-  included, is one node with hand-derived gradients (`policy_objective.PolicyObjective`);
-- the target needs the task policy on s' and only the sampled head k'_i on each s'_i: those rows
-  ride along in the policy's own matmuls, without gradients (`StackedMLP.forward_with_constants`);
+primitives for the policy and temperature losses, one sampled (k', x') for the Q target), on stacked
+networks (`networks.StackedMLP`):
+- the K parameter heads and the twin Q functions are one stack each, every member in the same calls;
+- the policy objective scores all K heads' samples with the critics frozen, differentiating into x only;
+- the target needs the task policy on s' and only the sampled head k'_i on each s'_i: those rows are
+  evaluated along with the policy's own, without gradients (`StackedMLP.forward_with_constants`);
 - all five losses come from one forward pass and share one backward and one fused Adam step (their
-  parameter sets are disjoint, so this equals stepping the optimizers one after another);
-- bf16 matmuls and activations where the hardware has bf16 matrix units (weights, losses, Adam in fp32).
-`maple_rl.learner.reference` steps the losses of `learner.losses` plainly, in fp32; docs/algorithm.md
-has them as equations.
+  parameter sets are disjoint, so this equals stepping the optimizers one after another).
+How the networks, the target's sample and the policy objective are computed is chosen once, by
+`sac.kernels` (`select_kernels`): plain torch ops on any device (`kernels.PlainKernels`), or on a CPU
+the machinery of `learner.cpu` (hand-written backward passes, fused oneDNN matmuls, numba passes, bf16
+where the CPU has bf16 units; docs/performance.md#learner-the-update). `maple_rl.learner.reference`
+steps the losses of `learner.losses` plainly, in fp32; docs/algorithm.md has them as equations.
 """
 
 from __future__ import annotations
@@ -21,19 +22,15 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from maple_rl.learner.allocator import retain_freed_memory
 from maple_rl.learner.config import SACConfig, entropy_targets
+from maple_rl.learner.cpu.kernels import CpuKernels
+from maple_rl.learner.cpu.threads import one_thread
+from maple_rl.learner.kernels import PlainKernels
 from maple_rl.learner.losses import log_probs_from_logits, q_input
-from maple_rl.learner.networks import (
-    StackedMLP,
-    padded_rows,
-    split_gaussian,
-)
+from maple_rl.learner.networks import split_gaussian
 from maple_rl.learner.noise import UpdateNoise
-from maple_rl.learner.policy_objective import PolicyObjective, tanh_gaussian_sample
 from maple_rl.learner.precision import use_bf16
 from maple_rl.learner.replay import Batch
-from maple_rl.learner.threads import one_thread
 
 LOSS_KEYS = ("q1_loss", "q2_loss", "policy_loss", "alpha_s_loss", "alpha_p_loss")
 
@@ -42,11 +39,12 @@ class HybridSAC:
     """MAPLE's learner: act with the hierarchical policy, update from replay batches.
 
     `update` computes exactly the losses of `maple_rl.learner.losses`, faster (in bf16, up to its
-    rounding). tests/test_learner.py holds it to the fp32 reference built from them
-    (`reference.ReferenceHybridSAC`):
+    rounding), with either kernels. tests/test_learner.py holds it to the fp32 reference built from
+    them (`reference.ReferenceHybridSAC`):
     test_fp32_losses_and_gradients_match_the_reference (losses and each network's gradients, one
     update), test_fp32_updates_match_the_reference_step_for_step (losses and weights over three
     updates) and test_bf16_losses_and_gradients_stay_close_to_the_fp32_reference (the bf16 tolerance).
+    The constructor changes no process-wide setting (threads, allocator): the trainer's setup does.
     """
 
     def __init__(
@@ -63,19 +61,17 @@ class HybridSAC:
                 f"got {obs_dim}, {num_primitives}, {param_dim}"
             )
         self.config = config = config or SACConfig()
-        if config.num_threads:
-            torch.set_num_threads(config.num_threads)
         self.obs_dim, self.num_primitives, self.param_dim = obs_dim, num_primitives, param_dim
         self.device = torch.device(device)
-        if self.device.type == "cpu":
-            retain_freed_memory()
         self.bf16 = use_bf16(config.precision, self.device)
+        compute_dtype = torch.bfloat16 if self.bf16 else torch.float32
+        self.kernels = select_kernels(config.kernels, self.device, compute_dtype)
         K, P, H, L = num_primitives, param_dim, config.hidden_size, config.num_layers
-        dtype = torch.bfloat16 if self.bf16 else torch.float32
-        self.task_policy = StackedMLP(1, obs_dim, K, H, L, 1e-3, dtype).to(self.device)
-        self.param_policy = StackedMLP(K, obs_dim, 2 * P, H, L, 1e-3, dtype).to(self.device)
-        self.q = StackedMLP(2, obs_dim + K + P, 1, H, L, 3e-3, dtype).to(self.device)
-        self.q_target = StackedMLP(2, obs_dim + K + P, 1, H, L, 3e-3, dtype).to(self.device)
+        network = self.kernels.network
+        self.task_policy = network(1, obs_dim, K, H, L, 1e-3).to(self.device)
+        self.param_policy = network(K, obs_dim, 2 * P, H, L, 1e-3).to(self.device)
+        self.q = network(2, obs_dim + K + P, 1, H, L, 3e-3).to(self.device)
+        self.q_target = network(2, obs_dim + K + P, 1, H, L, 3e-3).to(self.device)
         self.q_target.load_state_dict(self.q.state_dict())
         self.q_target.requires_grad_(False)
         self.log_alpha_s = torch.zeros((), device=self.device, requires_grad=True)
@@ -88,7 +84,7 @@ class HybridSAC:
             self.log_alpha_p,
         ]
         self.optimizer = torch.optim.Adam(parameters, lr=config.lr, fused=True)
-        self.optimizer.register_step_post_hook(self._weights_stepped)
+        self._watch_optimizer()
         self.one_hots = torch.eye(K, device=self.device)
         # Own RNG for acting and update noise, seeded from torch's global one (torch.manual_seed rules).
         self.generator = torch.Generator(device=self.device)
@@ -97,6 +93,14 @@ class HybridSAC:
             for network in (self.task_policy, self.param_policy, self.q, self.q_target):
                 network.compile()
         self.set_epoch(0)
+
+    def _watch_optimizer(self) -> None:
+        self.kernels.watch_optimizer(self.optimizer, (self.task_policy, self.param_policy, self.q))
+
+    def __setstate__(self, state: dict) -> None:
+        """A copy's or an unpickled learner's state; its optimizer comes without step hooks: hook again."""
+        self.__dict__.update(state)
+        self._watch_optimizer()
 
     # ---------------------------------------------------------------- schedule
     def set_epoch(self, epoch: int) -> None:
@@ -107,16 +111,14 @@ class HybridSAC:
         )
 
     # ---------------------------------------------------------------- policy outputs
-    def _task_log_probs(self, obs: Tensor, dtype: torch.dtype | None = None) -> Tensor:
-        """(B, K) log pi(k | s), fp32 (computed in dtype, by default the networks' compute dtype)."""
-        return log_probs_from_logits(self.task_policy(obs, dtype=dtype)[0])
+    def _task_log_probs(self, obs: Tensor) -> Tensor:
+        """(B, K) log pi(k | s) for acting, fp32."""
+        return log_probs_from_logits(self.task_policy.act_outputs(obs)[0])
 
-    def _rows_by_head(self, k: Tensor) -> list[tuple[Tensor, int]]:
-        """For each head, (the rows i with k[i] == head, padded by `networks.padded_rows`, their count)."""
+    def _rows_by_head(self, k: Tensor) -> list[Tensor]:
+        """For each head, the rows i with k[i] == head."""
         counts = torch.bincount(k, minlength=self.num_primitives).tolist()
-        dtype = self.param_policy.compute_dtype
-        rows = torch.argsort(k).split(counts)
-        return [(padded_rows(head_rows, dtype), count) for head_rows, count in zip(rows, counts, strict=True)]
+        return list(torch.argsort(k).split(counts))
 
     # ---------------------------------------------------------------- acting
     @torch.no_grad()
@@ -136,16 +138,15 @@ class HybridSAC:
             raise ValueError(
                 f"act expects obs of shape ({self.obs_dim},) or (N, {self.obs_dim}), got {tuple(obs_t.shape)}"
             )
-        # fp32: on a few rows the bf16 casts cost more than they save.
-        probs = self._task_log_probs(obs_t, torch.float32).exp()
+        probs = self._task_log_probs(obs_t).exp()
         if deterministic:
             k = probs.argmax(dim=-1)
         else:
             k = torch.multinomial(probs, 1, generator=self.generator).squeeze(-1)
         if single:  # only the chosen head
-            mean, log_std = split_gaussian(self.param_policy.forward_member(int(k[0]), obs_t, torch.float32))
+            mean, log_std = split_gaussian(self.param_policy.act_outputs(obs_t, member=int(k[0])))
         else:
-            mean, log_std = split_gaussian(self.param_policy(obs_t, dtype=torch.float32))
+            mean, log_std = split_gaussian(self.param_policy.act_outputs(obs_t))
             rows = torch.arange(len(obs_t), device=self.device)
             mean, log_std = mean[k, rows], log_std[k, rows]
         if not deterministic:
@@ -173,19 +174,19 @@ class HybridSAC:
         next_k = (next_log_probs + noise.next_gumbel).argmax(dim=-1)  # k' ~ pi(. | s')
         next_rows = self._rows_by_head(next_k)
         heads, next_heads = self.param_policy.forward_with_constants(
-            batch.obs, [batch.next_obs[rows] for rows, _ in next_rows]
+            batch.obs, [batch.next_obs[rows] for rows in next_rows]
         )
 
         # Q target from the one sampled (k', x') ~ pi(. | s').
         with torch.no_grad():
             next_output = torch.empty(B, 2 * self.param_dim, device=self.device)
-            for (rows, count), output in zip(next_rows, next_heads, strict=True):
-                next_output[rows[:count]] = output[:count]
-            next_sample = tanh_gaussian_sample(next_output, noise.next_eps)
+            for rows, output in zip(next_rows, next_heads, strict=True):
+                next_output[rows] = output
+            next_x, next_log_pi_p = self.kernels.tanh_gaussian(next_output, noise.next_eps)
             next_log_pi_s = next_log_probs.gather(-1, next_k[:, None]).squeeze(-1)
-            next_input = q_input(batch.next_obs, self.one_hots[next_k], next_sample.x)
+            next_input = q_input(batch.next_obs, self.one_hots[next_k], next_x)
             next_q = self.q_target(next_input).min(dim=0).values.squeeze(-1)
-            soft_value = next_q - alpha_p * next_sample.log_prob - alpha_s * next_log_pi_s
+            soft_value = next_q - alpha_p * next_log_pi_p - alpha_s * next_log_pi_s
             q_target = batch.reward + self.config.gamma * (1.0 - batch.terminal) * soft_value
 
         # Critics on the replayed actions.
@@ -194,21 +195,8 @@ class HybridSAC:
         q2_loss = (q_pred[1] - q_target).square().mean()
 
         # Policy: all K heads at once, one reparameterised x_k each, scored by the frozen critics.
-        sample = tanh_gaussian_sample(heads, noise.policy_eps)  # (K, B, P)
-        dtype = self.q.compute_dtype  # the critics' input is cast to it anyway: cast the K x smaller parts
-        every_k_state = torch.cat(
-            [batch.obs.to(dtype).expand(K, B, -1), self.one_hots.to(dtype)[:, None, :].expand(K, B, K)], -1
-        )
-        q_new, q_x_grad = self.q.frozen_min(every_k_state.view(K * B, -1), sample.x.view(K * B, -1))
-        policy_loss, expected_log_pi_s, expected_log_pi_p = PolicyObjective.apply(
-            heads,
-            log_pi_s,
-            noise.policy_eps,
-            sample,
-            q_new.view(K, B),
-            q_x_grad.view(K, B, -1),
-            alpha_s,
-            alpha_p,
+        policy_loss, expected_log_pi_s, expected_log_pi_p = self.kernels.policy_objective(
+            self.q, heads, log_pi_s, noise.policy_eps, batch.obs, self.one_hots, alpha_s, alpha_p
         )
 
         # Temperatures: pi-weighted expectations over primitives (without gradients).
@@ -239,11 +227,6 @@ class HybridSAC:
         return dict(
             zip(losses, torch.stack([value.detach() for value in losses.values()]).tolist(), strict=True)
         )
-
-    def _weights_stepped(self, *_) -> None:
-        # Fused Adam writes the weights without bumping their version counters (see member_weights).
-        for network in (self.task_policy, self.param_policy, self.q):
-            network.weights_changed()
 
     # ---------------------------------------------------------------- checkpoints
     def state_dict(self) -> dict:
@@ -279,3 +262,11 @@ class HybridSAC:
         self.optimizer.load_state_dict(state["optimizer"])
         self.generator.set_state(state["generator"])
         self.set_epoch(state["epoch"])
+
+
+def select_kernels(name: str, device: torch.device, compute_dtype: torch.dtype) -> PlainKernels:
+    """`sac.kernels` resolved for a device: "auto" is `learner.cpu`'s machinery on a CPU and plain torch
+    ops elsewhere, "plain" plain torch ops everywhere."""
+    if name == "auto" and device.type == "cpu":
+        return CpuKernels(compute_dtype)
+    return PlainKernels(compute_dtype)

@@ -16,7 +16,7 @@ def update_is_thread_invariant(agent: HybridSAC, thread_counts: tuple[int, ...])
 
     The update runs on deep copies (the agent and torch's RNGs are untouched), on a random batch of the
     agent's sizes: whether a kernel splits its sums differently with more threads depends on shapes,
-    not values. On the project CPUs the bf16 update is invariant at 1 and 2 threads, the fp32 one not.
+    not values. Which updates are invariant on which CPUs: docs/performance.md#threads-and-the-allocator.
     """
     generator = torch.Generator(device=agent.device).manual_seed(0)
     size = agent.config.batch_size

@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from maple_rl.learner.threads import start_intra_op_workers
+from maple_rl.learner.cpu.threads import start_intra_op_workers
 from maple_rl.prior import PriorKnowledge
 from maple_rl.training.collector import Collector, EpisodeStats, Replay
 from maple_rl.training.config import TrainConfig

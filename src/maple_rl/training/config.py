@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 import types
@@ -22,6 +23,9 @@ SHAPING_ON = ("action", "policy")
 DEVICES = ("auto", "cpu", "cuda")
 # Keys of config.json that record where the run was made, not how: not config fields.
 RUN_INFO_KEYS = ("maple_rl_version", "platform")
+# Fields that older config.json files hold and a config no longer has, ignored when read: a run's
+# torch threads were always torch_threads's, which overrode sac.num_threads.
+RETIRED_FIELDS = ("sac.num_threads",)
 
 
 def _check_choice(name: str, value: Any, valid: tuple[str, ...]) -> None:
@@ -110,7 +114,7 @@ class TrainConfig:
     eval_steps: int = 3_000  # deterministic evaluation budget, in budget_unit
     replay_size: int = 1_000_000
     checkpoint_every: int = 25  # epoch_NNNNN.pt (no replay) every this many epochs; latest.pt every epoch
-    torch_threads: int = 0  # the learner's torch threads (0: auto, min(2, CPUs)); overrides sac.num_threads
+    torch_threads: int = 0  # the learner's torch threads (0: auto, min(2, CPUs)), set by the trainer
     device: str = "auto"  # "auto" (cuda if available), "cpu" or "cuda"
     save_replay: bool = True  # include the replay buffer in checkpoints (needed for exact resume)
     async_collection: bool = False  # explore in a pinned process during the updates (async_collector.py)
@@ -262,10 +266,19 @@ def parse_value(hint: Any, value: Any, key: str) -> Any:
 
 
 def config_from_dict(data: dict[str, Any]) -> TrainConfig:
-    """Rebuild a TrainConfig from its `asdict` (config.json); unknown keys are an error."""
+    """Rebuild a TrainConfig from its `asdict` (config.json); unknown keys are an error, retired ones
+    (RETIRED_FIELDS) are dropped."""
     if not isinstance(data, dict):
         raise UserError(f"a config is a mapping of field names to values, not {type(data).__name__}")
-    return _from_dict(TrainConfig, {key: value for key, value in data.items() if key not in RUN_INFO_KEYS})
+    data = copy.deepcopy({key: value for key, value in data.items() if key not in RUN_INFO_KEYS})
+    for name in RETIRED_FIELDS:
+        *parents, leaf = name.split(".")
+        section = data
+        for parent in parents:
+            section = section.get(parent) if isinstance(section, dict) else None
+        if isinstance(section, dict):
+            section.pop(leaf, None)
+    return _from_dict(TrainConfig, data)
 
 
 def config_from_file(path: str | Path) -> TrainConfig:

@@ -11,8 +11,7 @@ import torch
 
 from maple_rl.errors import UserError
 from maple_rl.learner import HybridSAC
-from maple_rl.learner.allocator import release_free_memory
-from maple_rl.learner.threads import resolve_threads
+from maple_rl.learner.cpu.allocator import release_free_memory, retain_freed_memory
 from maple_rl.sim.registry import TASKS, make
 from maple_rl.sim.tasks.base import Task
 from maple_rl.training.config import TrainConfig, config_from_file
@@ -37,18 +36,19 @@ def build_env(cfg: TrainConfig, **extra: Any) -> gym.Env:
 def build_agent(
     cfg: TrainConfig, obs_dim: int, num_primitives: int, param_dim: int, device: str
 ) -> HybridSAC:
-    """A fresh HybridSAC of these sizes; cfg.torch_threads governs torch's thread count.
+    """A fresh HybridSAC of these sizes; on the CPU, glibc malloc first keeps freed memory for its updates.
 
-    sac.task_entropy_final None (the maple preset) takes the task's own scale.
+    sac.task_entropy_final None (the maple preset) takes the task's own scale. The thread count is
+    the caller's (the trainer sets cfg.torch_threads).
     """
     task_entropy = cfg.sac.task_entropy_final
     if task_entropy is None:
         task_entropy = (
             TASKS[cfg.env.task].task_entropy_final if cfg.env.task in TASKS else Task.task_entropy_final
         )
-    sac = dataclasses.replace(
-        cfg.sac, num_threads=resolve_threads(cfg.torch_threads), task_entropy_final=task_entropy
-    )
+    if torch.device(device).type == "cpu":
+        retain_freed_memory()
+    sac = dataclasses.replace(cfg.sac, task_entropy_final=task_entropy)
     return HybridSAC(obs_dim, num_primitives, param_dim, config=sac, device=device)
 
 

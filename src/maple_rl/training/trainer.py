@@ -30,9 +30,10 @@ from tqdm import tqdm
 
 from maple_rl.errors import UserError
 from maple_rl.learner import ReplayBuffer
-from maple_rl.learner.precision import cpu_info, use_bf16
+from maple_rl.learner.cpu.cpuinfo import cpu_info
+from maple_rl.learner.cpu.threads import resolve_threads, set_threads
+from maple_rl.learner.precision import use_bf16
 from maple_rl.learner.thread_invariance import update_is_thread_invariant
-from maple_rl.learner.threads import resolve_threads, set_threads
 from maple_rl.training.async_collector import PipelinedExploration
 from maple_rl.training.checkpoint import find_checkpoint, load_checkpoint, save_checkpoint
 from maple_rl.training.collector import Collector, agent_obs_dim, build_prior, shaping_mean, summarize
@@ -84,7 +85,7 @@ class Trainer:
     def __init__(self, cfg: TrainConfig, run_dir: Path, state: dict[str, Any] | None = None) -> None:
         self.cfg, self.run_dir = cfg, run_dir
         self.threads = resolve_threads(cfg.torch_threads)
-        torch.set_num_threads(self.threads)
+        set_threads(self.threads)
         random.seed(cfg.seed)
         torch.manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)

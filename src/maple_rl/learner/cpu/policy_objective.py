@@ -6,12 +6,12 @@ are scored by the frozen twin critics, and
     policy_loss = mean_s sum_k pi(k|s) (alpha_p log pi_p(x|s, k) + alpha_s log pi(k|s) - min Q(s, k, x))
 
 with the pi-weighted expectations of log pi(k|s) and log pi_p for the temperature losses. As torch
-operations these are some 60 elementwise kernels forward and backward on (K, B, P) tensors, about
-1.4 ms of an update at MAPLE's sizes, each a few microseconds of work and its call. Here the
+operations these are some 60 elementwise kernels forward and backward on (K, B, P) tensors, each a
+few microseconds of work and its call's fixed cost (docs/performance.md#learner-the-update). Here the
 transcendental functions run as a few vectorised torch calls and the rest, sums and gradients
-included, as two numba passes (CPU, fp32); other devices run the same formulas in torch.
-`networks.tanh_gaussian_log_prob` and the reference keep the form autograd differentiates, and the
-tests hold them together.
+included, as two numba passes over contiguous fp32 CPU tensors; other dtypes run the same formulas
+in torch. `kernels.PlainKernels.policy_objective` is the plain form autograd differentiates, and the
+tests hold the two together.
 """
 
 from __future__ import annotations

@@ -8,8 +8,8 @@ from collections.abc import Iterator
 
 import torch
 
-# Two threads make a MAPLE-sized update about 1.3x faster than one on the project's 2-CPU machines
-# (docs/performance.md); more threads were never measured there, so "auto" stops at two.
+# Two threads make a MAPLE-sized update faster than one on the project's 2-CPU machines; more were
+# never measured, so "auto" stops at two (docs/performance.md#threads-and-the-allocator).
 AUTO_MAX_THREADS = 2
 
 
@@ -39,7 +39,7 @@ def one_thread() -> Iterator[None]:
 
     Acting runs a few tiny matmuls between simulator steps. With two threads each of them wakes the
     second thread, and where the other CPU is busy (another run, the pipelined collector's CPU) that
-    thread waits for it: 5-8 ms per matmul instead of about 30 us, measured on the project machines.
+    thread waits for a time slice, many times the matmul's own cost (docs/performance.md#acting).
     """
     previous = torch.get_num_threads()
     set_threads(1)

@@ -17,9 +17,10 @@ TRIM_THRESHOLD = 1024 * 1024 * 1024
 def retain_freed_memory() -> bool:
     """Tell glibc malloc to serve activation-sized blocks from the heap and not hand them back to the OS.
 
-    With the defaults, each multi-MB tensor of an update is a fresh mmap whose pages fault in again
-    (about 10,000 page faults and 15 ms of kernel time per MAPLE-sized update on the project CPUs).
-    The cost: the process keeps its peak heap. Returns False where the C library is not glibc.
+    With the defaults, each multi-MB tensor of an update is a fresh mmap whose pages fault in again,
+    kernel time on every update (docs/performance.md#threads-and-the-allocator). The cost: the process
+    keeps its peak heap. A process-wide setting, made by the trainer's setup and the benchmarks.
+    Returns False where the C library is not glibc.
     """
     try:
         libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
@@ -43,8 +44,8 @@ def loaded_allocator() -> str:
 def release_free_memory() -> bool:
     """Hand the allocator's free pages back to the OS; False where neither tcmalloc nor glibc is there.
 
-    Building a robosuite env compiles its MuJoCo model, whose one-off peak (about 200 MB for Lift)
-    stays resident as free heap otherwise: call this after such a peak, not inside the update loop.
+    Building a robosuite env compiles its MuJoCo model, whose one-off peak stays resident as free heap
+    otherwise (docs/performance.md#memory): call this after such a peak, not inside the update loop.
     """
     try:
         if loaded_allocator() == "tcmalloc":
