@@ -10,7 +10,7 @@ from maple_rl.bench.epoch import measure_epoch, run_epoch_bench
 
 def test_epoch_measurement_times_the_three_phases_of_a_real_epoch():
     # In this process (the CLI runs each mode in a fresh one); the pipelined mode is tested in
-    # test_async_collector.py.
+    # test_pipelined_collector.py.
     settings = {"task": "toy_point", "device": "cpu", "precision": "fp32", "seed": 0}
     result = measure_epoch(settings, 0.01, pipelined=False)
     phases = result["explore_s"] + result["train_s"]

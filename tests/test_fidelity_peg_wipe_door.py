@@ -95,11 +95,11 @@ def test_peg_task_entropy_target_after_the_switch(preset, scale):
     cfg = apply_overrides(load_preset(preset), {"env.task": "peg_insertion", "sac.hidden_size": "8"})
     agent = build_agent(cfg, obs_dim=27, num_primitives=5, param_dim=7, device="cpu")
     agent.set_epoch(cfg.sac.entropy_switch_epoch + 2)  # the original switches after epoch 201
-    assert agent.target_entropy_s == pytest.approx(scale * math.log(5))
+    assert agent.target_entropy_task == pytest.approx(scale * math.log(5))
     lift = apply_overrides(load_preset(preset), {"env.task": "lift", "sac.hidden_size": "8"})
     lift_agent = build_agent(lift, obs_dim=21, num_primitives=5, param_dim=7, device="cpu")
     lift_agent.set_epoch(cfg.sac.entropy_switch_epoch + 2)  # the original switches after epoch 201
-    assert lift_agent.target_entropy_s == pytest.approx(0.5 * math.log(5))
+    assert lift_agent.target_entropy_task == pytest.approx(0.5 * math.log(5))
 
 
 @pytest.fixture(scope="module")

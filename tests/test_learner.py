@@ -25,7 +25,7 @@ from maple_rl.learner.cpu.weight_cache import MemberWeights
 from maple_rl.learner.kernels import PlainKernels
 from maple_rl.learner.networks import StackedMLP, split_gaussian, tanh_gaussian_log_prob
 from maple_rl.learner.reference import ReferenceHybridSAC
-from maple_rl.learner.sac import LOSS_KEYS, select_kernels
+from maple_rl.learner.sac import LOSS_KEYS, RENAMED_STATE_KEYS, select_kernels
 from maple_rl.learner.thread_invariance import update_is_thread_invariant
 
 OBS_DIM, K, P, BATCH = 21, 5, 7, 256  # MAPLE's Lift sizes, a smaller batch and width for speed
@@ -89,10 +89,10 @@ def compare_with_reference(
         trained.update(random_batch(100 + step))
     agent = make_agent(precision, seed, kernels=kernels)
     agent.load_state_dict(trained.state_dict())
-    agent.set_epoch(300)  # non-zero parameter entropy target, so the alpha_p loss is not trivially 0
+    agent.set_epoch(300)  # non-zero parameter entropy target, so the alpha_param loss is not trivially 0
     with torch.no_grad():  # non-zero temperatures
-        agent.log_alpha_s.fill_(-0.7)
-        agent.log_alpha_p.fill_(0.4)
+        agent.log_alpha_task.fill_(-0.7)
+        agent.log_alpha_param.fill_(0.4)
     reference = ReferenceHybridSAC(agent)
     batch, noise = random_batch(seed), fixed_noise(seed)
     ours = agent.compute_losses(batch, noise)
@@ -110,12 +110,14 @@ def compare_with_reference(
         cosines[network] = torch.nn.functional.cosine_similarity(mine, ref, dim=0).item()
         if precision == "fp32":
             torch.testing.assert_close(mine, ref, rtol=1e-4, atol=1e-6 * ref.abs().max().item())
-    for name in ("log_alpha_s", "log_alpha_p"):
+    for name in ("log_alpha_task", "log_alpha_param"):
         getattr(reference, name).grad = None
-    theirs["alpha_s_loss"].backward()
-    theirs["alpha_p_loss"].backward()
-    torch.testing.assert_close(agent.log_alpha_s.grad, reference.log_alpha_s.grad, rtol=1e-3, atol=1e-7)
-    torch.testing.assert_close(agent.log_alpha_p.grad, reference.log_alpha_p.grad, rtol=1e-3, atol=1e-7)
+    theirs["alpha_task_loss"].backward()
+    theirs["alpha_param_loss"].backward()
+    torch.testing.assert_close(agent.log_alpha_task.grad, reference.log_alpha_task.grad, rtol=1e-3, atol=1e-7)
+    torch.testing.assert_close(
+        agent.log_alpha_param.grad, reference.log_alpha_param.grad, rtol=1e-3, atol=1e-7
+    )
     return loss_errors, cosines
 
 
@@ -173,8 +175,8 @@ def test_fp32_updates_match_the_reference_step_for_step(kernels):
     for network in ("task_policy", "param_policy", "q", "q_target"):
         for mine, ref in zip(getattr(agent, network).parameters(), reference.stacked(network), strict=True):
             torch.testing.assert_close(mine, ref, rtol=1e-5, atol=1e-7)
-    torch.testing.assert_close(agent.log_alpha_s, reference.log_alpha_s.detach())
-    torch.testing.assert_close(agent.log_alpha_p, reference.log_alpha_p.detach())
+    torch.testing.assert_close(agent.log_alpha_task, reference.log_alpha_task.detach())
+    torch.testing.assert_close(agent.log_alpha_param, reference.log_alpha_param.detach())
 
 
 def test_plain_kernels_touch_nothing_of_the_cpu_machinery(monkeypatch):
@@ -257,14 +259,14 @@ def test_entropy_schedule_switches_after_the_configured_epoch():
     agent = make_agent("fp32")
     for epoch in (1, 201):
         agent.set_epoch(epoch)
-        assert agent.target_entropy_s == pytest.approx(0.97 * math.log(K))
-        assert agent.target_entropy_p == 0.0
+        assert agent.target_entropy_task == pytest.approx(0.97 * math.log(K))
+        assert agent.target_entropy_param == 0.0
     for epoch in (0, 202):
         agent.set_epoch(epoch)
-        assert agent.target_entropy_s == pytest.approx(0.5 * math.log(K))
-        assert agent.target_entropy_p == -P
+        assert agent.target_entropy_task == pytest.approx(0.5 * math.log(K))
+        assert agent.target_entropy_param == -P
     thesis = make_agent("fp32", entropy_switch_epoch=-1)
-    assert (thesis.target_entropy_s, thesis.target_entropy_p) == (pytest.approx(0.5 * math.log(K)), -P)
+    assert (thesis.target_entropy_task, thesis.target_entropy_param) == (pytest.approx(0.5 * math.log(K)), -P)
 
 
 def test_single_primitive_degenerates_to_flat_sac():
@@ -272,18 +274,18 @@ def test_single_primitive_degenerates_to_flat_sac():
     agent = HybridSAC(OBS_DIM, 1, P, SACConfig(precision="fp32", hidden_size=64))
     batch, noise = random_batch(4, num_primitives=1), fixed_noise(5, num_primitives=1)
     losses = agent.compute_losses(batch, noise)
-    # Flat SAC's actor loss, written out: mean(alpha_p log pi(x|s) - min Q(s, x)), x reparameterised.
+    # Flat SAC's actor loss, written out: mean(alpha_param log pi(x|s) - min Q(s, x)), x reparameterised.
     mean, log_std = split_gaussian(agent.param_policy(batch.obs)[0])
     pre_tanh = mean + log_std.exp() * noise.policy_eps[0]
     log_pi = tanh_gaussian_log_prob(noise.policy_eps[0], log_std, pre_tanh)
     q_in = torch.cat([batch.obs, torch.ones(BATCH, 1), torch.tanh(pre_tanh)], dim=-1)
-    flat_loss = (log_pi - agent.q(q_in).min(dim=0).values.squeeze(-1)).mean()  # alpha_p = 1 at start
+    flat_loss = (log_pi - agent.q(q_in).min(dim=0).values.squeeze(-1)).mean()  # alpha_param = 1 at start
     assert losses["policy_loss"].item() == pytest.approx(flat_loss.item(), rel=1e-6)
-    assert losses["alpha_s_loss"].item() == 0.0 and losses["entropy_s"].item() == 0.0
+    assert losses["alpha_task_loss"].item() == 0.0 and losses["entropy_task"].item() == 0.0
     for step in range(5):
         stats = agent.update(random_batch(step, num_primitives=1))
         assert all(math.isfinite(value) for value in stats.values()), stats
-        assert stats["alpha_s"] == 1.0 and stats["alpha_s_loss"] == 0.0
+        assert stats["alpha_task"] == 1.0 and stats["alpha_task_loss"] == 0.0
     k, x, probs = agent.act(np.zeros(OBS_DIM))
     assert k == 0 and probs.tolist() == [1.0] and x.shape == (P,)
 
@@ -308,6 +310,22 @@ def test_state_dict_round_trip_gives_identical_acting_and_next_update():
         torch.testing.assert_close(mine, theirs, rtol=0, atol=0)
     with pytest.raises(ValueError, match="obs_dim"):
         HybridSAC(OBS_DIM + 1, K, P, SACConfig(hidden_size=128)).load_state_dict(agent.state_dict())
+
+
+def test_checkpoints_of_older_versions_load():
+    # Before the temperatures were named task and param, a state_dict held log_alpha_s and log_alpha_p.
+    agent = make_agent("fp32", seed=4)
+    with torch.no_grad():
+        agent.log_alpha_task.fill_(-0.7)
+        agent.log_alpha_param.fill_(0.4)
+    older_names = {new: old for old, new in RENAMED_STATE_KEYS.items()}
+    older = {older_names.get(key, key): value for key, value in agent.state_dict().items()}
+    assert {"log_alpha_s", "log_alpha_p"} <= set(older) and "log_alpha_task" not in older
+    restored = make_agent("fp32", seed=5)
+    restored.load_state_dict(older)
+    assert (restored.log_alpha_task.item(), restored.log_alpha_param.item()) == pytest.approx((-0.7, 0.4))
+    for mine, theirs in zip(agent.q.parameters(), restored.q.parameters(), strict=True):
+        assert torch.equal(mine, theirs)
 
 
 def test_act_shapes_and_deterministic_choice():
@@ -437,16 +455,16 @@ def test_frozen_critic_minimum_and_its_x_gradient_match_autograd(monkeypatch):
     assert not values.requires_grad and all(param.grad is None for param in critic.parameters())
 
 
-def plain_policy_objective(heads, log_pi_s, noise, q, q_x_grad, alpha_s, alpha_p):
+def plain_policy_objective(heads, log_pi_task, noise, q, q_x_grad, alpha_task, alpha_param):
     """The policy objective as autograd sees it in the reference, the critic's x gradient injected."""
     mean, log_std = split_gaussian(heads)
     pre_tanh = mean + log_std.exp() * noise
-    log_pi_p = tanh_gaussian_log_prob(noise, log_std, pre_tanh)
+    log_pi_param = tanh_gaussian_log_prob(noise, log_std, pre_tanh)
     x = torch.tanh(pre_tanh)
     q_new = q + ((x - x.detach()) * q_x_grad).sum(-1)  # value q, gradient q_x_grad
-    weights = log_pi_s.exp()
-    loss = (weights * (alpha_p * log_pi_p + alpha_s * log_pi_s - q_new)).sum(0).mean()
-    return loss, (weights * log_pi_s).sum(0).mean(), (weights * log_pi_p).sum(0).mean()
+    weights = log_pi_task.exp()
+    loss = (weights * (alpha_param * log_pi_param + alpha_task * log_pi_task - q_new)).sum(0).mean()
+    return loss, (weights * log_pi_task).sum(0).mean(), (weights * log_pi_param).sum(0).mean()
 
 
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])  # the numba passes; torch's formulas
@@ -457,11 +475,11 @@ def test_policy_objective_gradients_match_autograd_of_the_plain_loss(dtype):
     heads[1, :3, 0] = torch.tensor(
         [-30.0, 30.0, -60.0]
     )  # tanh saturated, past softplus's threshold, exp(-2u) inf
-    log_pi_s = torch.log_softmax(torch.randn(K, 64, generator=g, dtype=torch.float64), 0)
+    log_pi_task = torch.log_softmax(torch.randn(K, 64, generator=g, dtype=torch.float64), 0)
     noise, q_x_grad = (torch.randn(K, 64, P, generator=g, dtype=torch.float64) for _ in range(2))
-    q, alpha_s, alpha_p = torch.randn(K, 64, generator=g, dtype=torch.float64), 0.3, 0.7
-    inputs = [heads.requires_grad_(), log_pi_s.requires_grad_()]
-    expected = plain_policy_objective(*inputs, noise, q, q_x_grad, alpha_s, alpha_p)
+    q, alpha_task, alpha_param = torch.randn(K, 64, generator=g, dtype=torch.float64), 0.3, 0.7
+    inputs = [heads.requires_grad_(), log_pi_task.requires_grad_()]
+    expected = plain_policy_objective(*inputs, noise, q, q_x_grad, alpha_task, alpha_param)
     expected_grads = torch.autograd.grad(expected[0], inputs)
     ours = [t.detach().to(dtype).requires_grad_() for t in inputs]
     sample = tanh_gaussian_sample(ours[0].detach(), noise.to(dtype))
@@ -471,8 +489,8 @@ def test_policy_objective_gradients_match_autograd_of_the_plain_loss(dtype):
         sample,
         q.to(dtype),
         q_x_grad.to(dtype),
-        torch.tensor(alpha_s, dtype=torch.float64),
-        torch.tensor(alpha_p, dtype=torch.float64),
+        torch.tensor(alpha_task, dtype=torch.float64),
+        torch.tensor(alpha_param, dtype=torch.float64),
     )
     assert not got[1].requires_grad and not got[2].requires_grad
     got_grads = torch.autograd.grad(got[0], ours)

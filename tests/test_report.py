@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from maple_rl.cli.main import main
+from maple_rl.experiments.grouping import swept_fields
 from maple_rl.experiments.report import build_report, parse_epochs, select_epochs, source_names
-from maple_rl.experiments.rundata import EVAL_SUCCESS
+from maple_rl.experiments.rundata import EVAL_SUCCESS, load_run
 from maple_rl.experiments.sequences import (
     compositionality_score,
     mean_edit_distance,
@@ -20,6 +21,7 @@ from maple_rl.experiments.sequences import (
     task_sketch,
 )
 from maple_rl.experiments.stats import bootstrap_ci, iqm, mean_std
+from maple_rl.training.run_log import RENAMED_COLUMNS
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 PRIMITIVES = ("atomic", "reach", "grasp", "push", "release")
@@ -32,8 +34,9 @@ def progress_columns(stages: list[str]) -> list[str]:
         "eval/success_rate", "eval/return", "eval/episodes", *(f"eval/stage/{s}" for s in stages),
         "expl/success_rate", "expl/return", "expl/episodes", *(f"expl/usage/{p}" for p in PRIMITIVES),
         "expl/affordance_mean", "prior/shaping_mean",
-        "train/q1_loss", "train/q2_loss", "train/policy_loss", "train/alpha_s_loss", "train/alpha_p_loss",
-        "train/alpha_s", "train/alpha_p", "train/entropy_s", "train/entropy_p", "train/q_mean",
+        "train/q1_loss", "train/q2_loss", "train/policy_loss", "train/alpha_task_loss",
+        "train/alpha_param_loss", "train/alpha_task", "train/alpha_param", "train/entropy_task",
+        "train/entropy_param", "train/q_mean",
         "replay/size", "time/explore_s", "time/train_s", "time/eval_s",
     ]  # fmt: skip
 
@@ -151,6 +154,29 @@ def test_task_sketch_ends_where_the_task_was_first_solved():
     assert task_sketch(failed) == ["grasp", "atomic"]
     assert task_sketch({"primitives": ["push"], "success": True}) == ["push"]  # files from before solved_at
     assert compositionality_score([task_sketch(held)] * 2) == 1.0
+
+
+def test_runs_of_older_versions_are_read_under_todays_names(tmp_path):
+    # Older progress.csv columns (train/alpha_s, ...) and config.json fields (async_collection,
+    # sac.num_threads): a report reads them as today's, so old and new runs of one setting group together.
+    old, new = make_run(tmp_path / "old", "lift", 0, [0.2, 0.8]), make_run(tmp_path / "new", "lift", 1, [0.4])
+    progress = (old / "progress.csv").read_text()
+    for old_name, new_name in RENAMED_COLUMNS.items():
+        progress = progress.replace(f",{new_name},", f",{old_name},")
+    (old / "progress.csv").write_text(progress)
+    assert "train/alpha_s," in progress and "train/entropy_p," in progress
+    old_config = json.loads((old / "config.json").read_text())
+    old_config["sac"]["num_threads"] = 1
+    (old / "config.json").write_text(json.dumps({**old_config, "async_collection": True}))
+    new_config = json.loads((new / "config.json").read_text())
+    (new / "config.json").write_text(json.dumps({**new_config, "pipelined_collection": True}))
+    runs = [load_run(old), load_run(new)]
+    assert set(runs[0].progress) == set(runs[1].progress)
+    assert set(RENAMED_COLUMNS.values()) <= set(runs[0].progress)
+    np.testing.assert_array_equal(runs[0].progress["train/alpha_task"], 0.5)
+    assert runs[0].config["pipelined_collection"] is True and "sac.num_threads" not in runs[0].config
+    assert runs[0].config["sac.kernels"] == "auto"  # a field older versions lacked, as their runs had it
+    assert swept_fields(runs) == []
 
 
 def test_epoch_selection():

@@ -20,7 +20,7 @@ from maple_rl.training.checkpoint import load_checkpoint
 from maple_rl.training.collector import Collector, build_prior
 from maple_rl.training.config import PriorConfig, config_from_dict
 from maple_rl.training.interrupts import deferred_interrupts
-from maple_rl.training.run_log import TIME_COLUMNS
+from maple_rl.training.run_log import RENAMED_COLUMNS, TIME_COLUMNS, TRAIN_COLUMNS, RunLog
 
 
 def toy_smoke(**overrides):
@@ -91,11 +91,33 @@ def test_bad_fields_values_and_presets_raise_listing_the_valid_ones():
 
 
 def test_config_json_of_older_versions_still_loads():
-    # sac.num_threads is gone (torch_threads always set a run's threads): an old config.json ignores it.
+    # async_collection is pipelined_collection now; sac.num_threads is gone (torch_threads always set a
+    # run's threads). An old config.json, and an old sweep's overrides, still load.
     saved = dataclasses.asdict(load_preset("smoke"))
+    del saved["pipelined_collection"]
+    saved["async_collection"] = True
     saved["sac"]["num_threads"] = 1
-    assert config_from_dict(saved) == load_preset("smoke")
-    assert saved["sac"]["num_threads"] == 1  # the caller's data is left as it was
+    del saved["sac"]["kernels"]
+    expected = apply_overrides(load_preset("smoke"), {"pipelined_collection": "true"})
+    assert config_from_dict(saved) == expected
+    assert saved["sac"]["num_threads"] == 1 and "pipelined_collection" not in saved  # the caller's data
+    assert apply_overrides(load_preset("smoke"), {"async_collection": "true"}) == expected
+
+
+def test_a_resumed_run_of_an_older_version_writes_todays_column_names(tmp_path):
+    # progress.csv of a run from before the task/param names: resuming it rewrites the header.
+    old_names = {new: old for old, new in RENAMED_COLUMNS.items()}
+    header = ["epoch", *(old_names.get(column, column) for column in TRAIN_COLUMNS)]
+    with (tmp_path / "progress.csv").open("w", newline="") as f:
+        csv.writer(f).writerows(
+            [header, ["0", *["1.0"] * len(TRAIN_COLUMNS)], ["1", *["2.0"] * len(TRAIN_COLUMNS)]]
+        )
+    log = RunLog(tmp_path, ["reach"], resume_after_epoch=0)
+    log.write_row({"epoch": 1, "train/alpha_task": 3.0}, [])
+    log.close()
+    rows = read_rows(tmp_path)
+    assert list(rows[0]) == ["epoch", *TRAIN_COLUMNS]
+    assert [row["train/alpha_task"] for row in rows] == ["1.0", "3.0"]
 
 
 def test_run_directory_has_the_documented_format(tmp_path):

@@ -9,7 +9,7 @@ The preset evaluates only every 10th epoch, so `epoch_s` is its mean epoch (expl
 a tenth of the evaluation); `evaluating_epoch_s` is an epoch that evaluates.
 
 - sync: the epoch right after warm-up.
-- pipelined (`async_collection`): epoch 1 of 3, the steady state: its exploration data was collected
+- pipelined (`pipelined_collection`): epoch 1 of 3, the steady state: its exploration data was collected
   during epoch 0's updates and its own updates overlap epoch 2's exploration.
 
 Peak RSS (resource.getrusage) of the trainer process with the preset's 1e6-transition replay, which
@@ -60,7 +60,7 @@ def measure_epoch(settings: dict, scale: float, pipelined: bool) -> dict:
         "device": settings["device"],
         "sac.precision": settings["precision"],
         "seed": settings["seed"],
-        "async_collection": pipelined,
+        "pipelined_collection": pipelined,
         "warmup_steps": max(round(WARMUP_STEPS * scale), episode),
         "expl_steps_per_epoch": max(round(3_000 * scale), episode),
         "updates_per_epoch": round(1_000 * scale),

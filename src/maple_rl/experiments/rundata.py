@@ -16,6 +16,8 @@ import numpy as np
 from maple_rl.errors import UserError
 from maple_rl.experiments.manifest import manifest_path, read_manifest
 from maple_rl.experiments.runner import slot_run_dirs
+from maple_rl.training.config import upgraded_config_dict
+from maple_rl.training.run_log import RENAMED_COLUMNS
 
 EVAL_SUCCESS = "eval/success_rate"
 EVAL_RETURN = "eval/return"
@@ -75,14 +77,17 @@ def flatten_config(config: dict, prefix: str = "") -> dict[str, object]:
 
 
 def read_progress(path: Path) -> dict[str, np.ndarray]:
-    """progress.csv as float columns; empty cells (epochs without evaluation) become NaN."""
+    """progress.csv as float columns, older versions' columns under today's names (`RENAMED_COLUMNS`);
+    empty cells (epochs without evaluation) become NaN."""
     with open(path, newline="") as handle:
         rows = list(csv.DictReader(handle))
     if not rows:
         raise UserError(f"{path} has no rows yet; wait for the run's first epoch")
     columns = {}
     for column in rows[0]:
-        columns[column] = np.array([_number(row[column]) for row in rows], dtype=float)
+        columns[RENAMED_COLUMNS.get(column, column)] = np.array(
+            [_number(row[column]) for row in rows], dtype=float
+        )
     return columns
 
 
@@ -99,7 +104,7 @@ def load_run(path: str | os.PathLike) -> RunData:
     for required in ("config.json", "progress.csv"):
         if not (path / required).is_file():
             raise UserError(f"{path} is not a run directory: it has no {required}")
-    config = flatten_config(json.loads((path / "config.json").read_text()))
+    config = flatten_config(upgraded_config_dict(json.loads((path / "config.json").read_text())))
     eval_epochs = sorted(
         int(match.group(1))
         for file in (path / "eval").glob("epoch_*.json")

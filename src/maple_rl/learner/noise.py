@@ -13,7 +13,7 @@ class UpdateNoise:
     """The random numbers of one update; give two learners the same ones to compare them exactly."""
 
     policy_eps: Tensor  # (K, B, P) standard normal: one reparameterised x_k per head
-    next_eps: Tensor  # (B, P) standard normal: x' ~ pi_p(. | s', k')
+    next_eps: Tensor  # (B, P) standard normal: x' ~ pi_param(. | s', k')
     next_gumbel: Tensor  # (B, K) standard Gumbel: k' = argmax(log pi(. | s') + gumbel) ~ pi(. | s')
 
     @staticmethod

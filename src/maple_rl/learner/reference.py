@@ -52,16 +52,16 @@ class ReferenceHybridSAC:
             *self.members["q"],
             *self.members["q_target"],
         )
-        self.log_alpha_s = agent.log_alpha_s.detach().clone().requires_grad_(True)
-        self.log_alpha_p = agent.log_alpha_p.detach().clone().requires_grad_(True)
+        self.log_alpha_task = agent.log_alpha_task.detach().clone().requires_grad_(True)
+        self.log_alpha_param = agent.log_alpha_param.detach().clone().requires_grad_(True)
         policy_parameters = [
             *self.nets.task_policy.parameters(),
             *(p for head in self.nets.heads for p in head.parameters()),
         ]
         lr = self.config.lr
         self.optimizers = {
-            "alpha_s_loss": torch.optim.Adam([self.log_alpha_s], lr=lr),
-            "alpha_p_loss": torch.optim.Adam([self.log_alpha_p], lr=lr),
+            "alpha_task_loss": torch.optim.Adam([self.log_alpha_task], lr=lr),
+            "alpha_param_loss": torch.optim.Adam([self.log_alpha_param], lr=lr),
             "policy_loss": torch.optim.Adam(policy_parameters, lr=lr),
             "q1_loss": torch.optim.Adam(self.nets.q1.parameters(), lr=lr),
             "q2_loss": torch.optim.Adam(self.nets.q2.parameters(), lr=lr),
@@ -70,7 +70,7 @@ class ReferenceHybridSAC:
 
     def set_epoch(self, epoch: int) -> None:
         """Same entropy-target schedule as HybridSAC."""
-        self.target_entropy_s, self.target_entropy_p = entropy_targets(
+        self.target_entropy_task, self.target_entropy_param = entropy_targets(
             self.config, self.num_primitives, self.param_dim, epoch
         )
 
@@ -80,19 +80,23 @@ class ReferenceHybridSAC:
             noise = UpdateNoise.sample(
                 len(batch.obs), self.num_primitives, self.param_dim, self.device, self.generator
             )
-        alpha_s, alpha_p = self.log_alpha_s.exp().detach(), self.log_alpha_p.exp().detach()
+        alpha_task, alpha_param = self.log_alpha_task.exp().detach(), self.log_alpha_param.exp().detach()
         q1_loss, q2_loss = critic_losses(
-            self.nets, batch, noise.next_gumbel, noise.next_eps, alpha_s, alpha_p, self.config.gamma
+            self.nets, batch, noise.next_gumbel, noise.next_eps, alpha_task, alpha_param, self.config.gamma
         )
-        loss, expected_log_pi_s, expected_log_pi_p = policy_loss(
-            self.nets, batch.obs, noise.policy_eps, alpha_s, alpha_p
+        loss, expected_log_pi_task, expected_log_pi_param = policy_loss(
+            self.nets, batch.obs, noise.policy_eps, alpha_task, alpha_param
         )
         return {
             "q1_loss": q1_loss,
             "q2_loss": q2_loss,
             "policy_loss": loss,
-            "alpha_s_loss": temperature_loss(self.log_alpha_s, expected_log_pi_s, self.target_entropy_s),
-            "alpha_p_loss": temperature_loss(self.log_alpha_p, expected_log_pi_p, self.target_entropy_p),
+            "alpha_task_loss": temperature_loss(
+                self.log_alpha_task, expected_log_pi_task, self.target_entropy_task
+            ),
+            "alpha_param_loss": temperature_loss(
+                self.log_alpha_param, expected_log_pi_param, self.target_entropy_param
+            ),
         }
 
     def update(self, batch: Batch, noise: UpdateNoise | None = None) -> dict[str, float]:

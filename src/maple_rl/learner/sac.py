@@ -32,7 +32,9 @@ from maple_rl.learner.noise import UpdateNoise
 from maple_rl.learner.precision import use_bf16
 from maple_rl.learner.replay import Batch
 
-LOSS_KEYS = ("q1_loss", "q2_loss", "policy_loss", "alpha_s_loss", "alpha_p_loss")
+LOSS_KEYS = ("q1_loss", "q2_loss", "policy_loss", "alpha_task_loss", "alpha_param_loss")
+# state_dict keys of checkpoints from before the temperatures were named task and param.
+RENAMED_STATE_KEYS = {"log_alpha_s": "log_alpha_task", "log_alpha_p": "log_alpha_param"}
 
 
 class HybridSAC:
@@ -74,14 +76,14 @@ class HybridSAC:
         self.q_target = network(2, obs_dim + K + P, 1, H, L, 3e-3).to(self.device)
         self.q_target.load_state_dict(self.q.state_dict())
         self.q_target.requires_grad_(False)
-        self.log_alpha_s = torch.zeros((), device=self.device, requires_grad=True)
-        self.log_alpha_p = torch.zeros((), device=self.device, requires_grad=True)
+        self.log_alpha_task = torch.zeros((), device=self.device, requires_grad=True)
+        self.log_alpha_param = torch.zeros((), device=self.device, requires_grad=True)
         parameters = [
             *self.task_policy.parameters(),
             *self.param_policy.parameters(),
             *self.q.parameters(),
-            self.log_alpha_s,
-            self.log_alpha_p,
+            self.log_alpha_task,
+            self.log_alpha_param,
         ]
         self.optimizer = torch.optim.Adam(parameters, lr=config.lr, fused=True)
         self._watch_optimizer()
@@ -106,7 +108,7 @@ class HybridSAC:
     def set_epoch(self, epoch: int) -> None:
         """Set the entropy targets for this epoch (high-entropy phase: epochs 1 to the switch epoch + 1)."""
         self.epoch = epoch
-        self.target_entropy_s, self.target_entropy_p = entropy_targets(
+        self.target_entropy_task, self.target_entropy_param = entropy_targets(
             self.config, self.num_primitives, self.param_dim, epoch
         )
 
@@ -128,7 +130,7 @@ class HybridSAC:
     ) -> tuple[int | np.ndarray, np.ndarray, np.ndarray]:
         """(k, x, probs) for obs of shape (obs_dim,), or batched (N,), (N, P), (N, K) for (N, obs_dim).
 
-        Stochastic: k ~ pi(. | s), x ~ pi_p(. | s, k). Deterministic: argmax primitive, tanh(mean).
+        Stochastic: k ~ pi(. | s), x ~ pi_param(. | s, k). Deterministic: argmax primitive, tanh(mean).
         Runs on one torch thread (`threads.one_thread`).
         """
         obs_t = torch.as_tensor(np.asarray(obs, np.float32), device=self.device)
@@ -164,12 +166,12 @@ class HybridSAC:
         K, B = self.num_primitives, len(batch.obs)
         if noise is None:
             noise = UpdateNoise.sample(B, K, self.param_dim, self.device, self.generator)
-        alpha_s, alpha_p = self.log_alpha_s.exp().detach(), self.log_alpha_p.exp().detach()
+        alpha_task, alpha_param = self.log_alpha_task.exp().detach(), self.log_alpha_param.exp().detach()
 
         # The policy on s (with gradients) and, in the same matmuls, what the target needs on s'
         # (without): the task policy, then only the sampled head k'_i of each row.
         logits, (next_logits,) = self.task_policy.forward_with_constants(batch.obs, [batch.next_obs])
-        log_pi_s = log_probs_from_logits(logits[0]).T  # (K, B)
+        log_pi_task = log_probs_from_logits(logits[0]).T  # (K, B)
         next_log_probs = log_probs_from_logits(next_logits)
         next_k = (next_log_probs + noise.next_gumbel).argmax(dim=-1)  # k' ~ pi(. | s')
         next_rows = self._rows_by_head(next_k)
@@ -182,11 +184,11 @@ class HybridSAC:
             next_output = torch.empty(B, 2 * self.param_dim, device=self.device)
             for rows, output in zip(next_rows, next_heads, strict=True):
                 next_output[rows] = output
-            next_x, next_log_pi_p = self.kernels.tanh_gaussian(next_output, noise.next_eps)
-            next_log_pi_s = next_log_probs.gather(-1, next_k[:, None]).squeeze(-1)
+            next_x, next_log_pi_param = self.kernels.tanh_gaussian(next_output, noise.next_eps)
+            next_log_pi_task = next_log_probs.gather(-1, next_k[:, None]).squeeze(-1)
             next_input = q_input(batch.next_obs, self.one_hots[next_k], next_x)
             next_q = self.q_target(next_input).min(dim=0).values.squeeze(-1)
-            soft_value = next_q - alpha_p * next_log_pi_p - alpha_s * next_log_pi_s
+            soft_value = next_q - alpha_param * next_log_pi_param - alpha_task * next_log_pi_task
             q_target = batch.reward + self.config.gamma * (1.0 - batch.terminal) * soft_value
 
         # Critics on the replayed actions.
@@ -195,23 +197,25 @@ class HybridSAC:
         q2_loss = (q_pred[1] - q_target).square().mean()
 
         # Policy: all K heads at once, one reparameterised x_k each, scored by the frozen critics.
-        policy_loss, expected_log_pi_s, expected_log_pi_p = self.kernels.policy_objective(
-            self.q, heads, log_pi_s, noise.policy_eps, batch.obs, self.one_hots, alpha_s, alpha_p
+        policy_loss, expected_log_pi_task, expected_log_pi_param = self.kernels.policy_objective(
+            self.q, heads, log_pi_task, noise.policy_eps, batch.obs, self.one_hots, alpha_task, alpha_param
         )
 
         # Temperatures: pi-weighted expectations over primitives (without gradients).
-        alpha_s_loss = -self.log_alpha_s * (expected_log_pi_s + self.target_entropy_s).detach()
-        alpha_p_loss = -self.log_alpha_p * (expected_log_pi_p + self.target_entropy_p).detach()
+        alpha_task_loss = -self.log_alpha_task * (expected_log_pi_task + self.target_entropy_task).detach()
+        alpha_param_loss = (
+            -self.log_alpha_param * (expected_log_pi_param + self.target_entropy_param).detach()
+        )
         return {
             "q1_loss": q1_loss,
             "q2_loss": q2_loss,
             "policy_loss": policy_loss,
-            "alpha_s_loss": alpha_s_loss,
-            "alpha_p_loss": alpha_p_loss,
-            "alpha_s": alpha_s,
-            "alpha_p": alpha_p,
-            "entropy_s": -expected_log_pi_s,
-            "entropy_p": -expected_log_pi_p,
+            "alpha_task_loss": alpha_task_loss,
+            "alpha_param_loss": alpha_param_loss,
+            "alpha_task": alpha_task,
+            "alpha_param": alpha_param,
+            "entropy_task": -expected_log_pi_task,
+            "entropy_param": -expected_log_pi_param,
             "q_mean": q_pred.detach().mean(),
         }
 
@@ -237,15 +241,17 @@ class HybridSAC:
             "param_policy": self.param_policy.state_dict(),
             "q": self.q.state_dict(),
             "q_target": self.q_target.state_dict(),
-            "log_alpha_s": self.log_alpha_s.detach().clone(),
-            "log_alpha_p": self.log_alpha_p.detach().clone(),
+            "log_alpha_task": self.log_alpha_task.detach().clone(),
+            "log_alpha_param": self.log_alpha_param.detach().clone(),
             "optimizer": self.optimizer.state_dict(),
             "generator": self.generator.get_state(),
             "epoch": self.epoch,
         }
 
     def load_state_dict(self, state: dict) -> None:
-        """Restore everything state_dict saved; the dimensions must match this learner's."""
+        """Restore everything state_dict saved (older checkpoints' keys renamed); the dimensions must
+        match this learner's."""
+        state = {RENAMED_STATE_KEYS.get(key, key): value for key, value in state.items()}
         dims = (self.obs_dim, self.num_primitives, self.param_dim)
         if tuple(state["dims"]) != dims:
             raise ValueError(
@@ -257,8 +263,8 @@ class HybridSAC:
         except RuntimeError as err:
             raise ValueError(f"checkpoint networks do not match sac.hidden_size/num_layers: {err}") from err
         with torch.no_grad():
-            self.log_alpha_s.copy_(state["log_alpha_s"])
-            self.log_alpha_p.copy_(state["log_alpha_p"])
+            self.log_alpha_task.copy_(state["log_alpha_task"])
+            self.log_alpha_param.copy_(state["log_alpha_param"])
         self.optimizer.load_state_dict(state["optimizer"])
         self.generator.set_state(state["generator"])
         self.set_epoch(state["epoch"])

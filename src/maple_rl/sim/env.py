@@ -13,11 +13,11 @@ from maple_rl.sim.affordance import FORMULAS, affordance_score
 from maple_rl.sim.controller import CONTROL_FREQ, Command, limited_yaw, yaw_of, yaw_osc_config
 from maple_rl.sim.fast_path import FastPath
 from maple_rl.sim.gripper import GripperRamp, stiffen_fingers
+from maple_rl.sim.primitive_runner import run_primitive
 from maple_rl.sim.primitives import PARAM_DIM, RobotState, primitive_class
 from maple_rl.sim.primitives.base import GRIPPER, POS, PUSH_DELTA, YAW, yaw_to_unit
 from maple_rl.sim.robosuite_setup import import_robosuite
 from maple_rl.sim.scenes.clutter import cluttered
-from maple_rl.sim.skill_controller import run_primitive
 from maple_rl.sim.tasks.base import REWARD_MULTIPLIER_SETS, PlanStep, Task
 
 HORIZON_UNITS = ("steps", "primitives")

@@ -23,9 +23,13 @@ SHAPING_ON = ("action", "policy")
 DEVICES = ("auto", "cpu", "cuda")
 # Keys of config.json that record where the run was made, not how: not config fields.
 RUN_INFO_KEYS = ("maple_rl_version", "platform")
-# Fields that older config.json files hold and a config no longer has, ignored when read: a run's
-# torch threads were always torch_threads's, which overrode sac.num_threads.
+# Fields of older versions, read as today's: renamed ones under their new names (in config.json files
+# and overrides, such as a sweep manifest's), retired ones dropped from config.json files (a run's
+# torch threads were always torch_threads's, which overrode sac.num_threads).
+RENAMED_FIELDS = {"async_collection": "pipelined_collection"}
 RETIRED_FIELDS = ("sac.num_threads",)
+# Fields older config.json files lack, with the value their runs had (so reports group old and new runs).
+ADDED_FIELDS = {"sac.kernels": "auto"}
 
 
 def _check_choice(name: str, value: Any, valid: tuple[str, ...]) -> None:
@@ -117,7 +121,8 @@ class TrainConfig:
     torch_threads: int = 0  # the learner's torch threads (0: auto, min(2, CPUs)), set by the trainer
     device: str = "auto"  # "auto" (cuda if available), "cpu" or "cuda"
     save_replay: bool = True  # include the replay buffer in checkpoints (needed for exact resume)
-    async_collection: bool = False  # explore in a pinned process during the updates (async_collector.py)
+    # Explore in a pinned collector process during the updates (pipelined_collector.py).
+    pipelined_collection: bool = False
     # Stop early once `stop_evals` consecutive evaluations reach this success rate (0: never).
     stop_success: float = 0.0
     stop_evals: int = 2
@@ -220,6 +225,7 @@ def config_fields(cfg: Any = None, prefix: str = "") -> list[str]:
 def apply_overrides(cfg: TrainConfig, overrides: dict[str, Any]) -> TrainConfig:
     """A copy of `cfg` with dotted fields set, string values parsed to the field's type."""
     for key, value in overrides.items():
+        key = RENAMED_FIELDS.get(key, key)
         cfg = _set_field(cfg, key.split("."), value, key)
     return cfg
 
@@ -266,19 +272,41 @@ def parse_value(hint: Any, value: Any, key: str) -> Any:
 
 
 def config_from_dict(data: dict[str, Any]) -> TrainConfig:
-    """Rebuild a TrainConfig from its `asdict` (config.json); unknown keys are an error, retired ones
-    (RETIRED_FIELDS) are dropped."""
+    """Rebuild a TrainConfig from its `asdict` (config.json), older versions' fields upgraded
+    (`upgraded_config_dict`); unknown keys are an error."""
     if not isinstance(data, dict):
         raise UserError(f"a config is a mapping of field names to values, not {type(data).__name__}")
-    data = copy.deepcopy({key: value for key, value in data.items() if key not in RUN_INFO_KEYS})
-    for name in RETIRED_FIELDS:
-        *parents, leaf = name.split(".")
-        section = data
-        for parent in parents:
-            section = section.get(parent) if isinstance(section, dict) else None
-        if isinstance(section, dict):
-            section.pop(leaf, None)
+    data = upgraded_config_dict({key: value for key, value in data.items() if key not in RUN_INFO_KEYS})
     return _from_dict(TrainConfig, data)
+
+
+def upgraded_config_dict(data: dict[str, Any]) -> dict[str, Any]:
+    """A copy of a config.json mapping with older versions' fields renamed (RENAMED_FIELDS), retired
+    ones (RETIRED_FIELDS) dropped and added ones (ADDED_FIELDS) filled in."""
+    data = copy.deepcopy(data)
+    for old, new in RENAMED_FIELDS.items():
+        section, leaf = _field_section(data, old)
+        if section is not None and leaf in section:
+            target, new_leaf = _field_section(data, new)
+            target.setdefault(new_leaf, section.pop(leaf))
+    for name in RETIRED_FIELDS:
+        section, leaf = _field_section(data, name)
+        if section is not None:
+            section.pop(leaf, None)
+    for name, value in ADDED_FIELDS.items():
+        section, leaf = _field_section(data, name)
+        if section is not None:
+            section.setdefault(leaf, value)
+    return data
+
+
+def _field_section(data: dict[str, Any], name: str) -> tuple[dict[str, Any] | None, str]:
+    """(the mapping of a nested config dict that holds dotted field `name`, or None; the field's key)."""
+    *parents, leaf = name.split(".")
+    section: Any = data
+    for parent in parents:
+        section = section.get(parent) if isinstance(section, dict) else None
+    return (section if isinstance(section, dict) else None), leaf
 
 
 def config_from_file(path: str | Path) -> TrainConfig:

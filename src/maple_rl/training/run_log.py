@@ -16,14 +16,27 @@ TRAIN_COLUMNS = [
     "train/q1_loss",
     "train/q2_loss",
     "train/policy_loss",
-    "train/alpha_s_loss",
-    "train/alpha_p_loss",
-    "train/alpha_s",
-    "train/alpha_p",
-    "train/entropy_s",
-    "train/entropy_p",
+    "train/alpha_task_loss",
+    "train/alpha_param_loss",
+    "train/alpha_task",
+    "train/alpha_param",
+    "train/entropy_task",
+    "train/entropy_param",
     "train/q_mean",
 ]
+# Columns of runs written before the temperatures were named task and param; reports read them under
+# the new names and a resumed run rewrites its header.
+RENAMED_COLUMNS = {
+    f"train/{old}": f"train/{new}"
+    for old, new in (
+        ("alpha_s_loss", "alpha_task_loss"),
+        ("alpha_p_loss", "alpha_param_loss"),
+        ("alpha_s", "alpha_task"),
+        ("alpha_p", "alpha_param"),
+        ("entropy_s", "entropy_task"),
+        ("entropy_p", "entropy_param"),
+    )
+}
 TIME_COLUMNS = ["wall_time_s", "time/explore_s", "time/train_s", "time/eval_s"]
 MEMORY_COLUMNS = ["mem/rss_mb", "mem/collector_rss_mb"]
 
@@ -118,7 +131,8 @@ def _truncate_progress(path: Path, last_epoch: int) -> list[str]:
     # Rows after the checkpoint's epoch were written before an interrupt; the resumed run rewrites them.
     with path.open(newline="") as f:
         rows = list(csv.reader(f))
-    header, body = rows[0], [r for r in rows[1:] if r and int(r[0]) <= last_epoch]
+    header = [RENAMED_COLUMNS.get(column, column) for column in rows[0]]
+    body = [r for r in rows[1:] if r and int(r[0]) <= last_epoch]
     with path.open("w", newline="") as f:
         csv.writer(f).writerows([header, *body])
     return header

@@ -34,11 +34,11 @@ from maple_rl.learner.cpu.cpuinfo import cpu_info
 from maple_rl.learner.cpu.threads import resolve_threads, set_threads
 from maple_rl.learner.precision import use_bf16
 from maple_rl.learner.thread_invariance import update_is_thread_invariant
-from maple_rl.training.async_collector import PipelinedExploration
 from maple_rl.training.checkpoint import find_checkpoint, load_checkpoint, save_checkpoint
 from maple_rl.training.collector import Collector, agent_obs_dim, build_prior, shaping_mean, summarize
 from maple_rl.training.config import TrainConfig, load_preset
 from maple_rl.training.interrupts import deferred_interrupts
+from maple_rl.training.pipelined_collector import PipelinedExploration
 from maple_rl.training.run_log import TRAIN_COLUMNS, RunLog, resident_mb
 from maple_rl.training.setup import build_agent, build_env, read_run_config, resolve_device
 from maple_rl.version import __version__
@@ -99,7 +99,7 @@ class Trainer:
         self.journal = _ReplayJournal(self.replay)
         self.collector = Collector(self.env, self.agent, self.rng, self.prior, cfg.prior)
         self._check_budgets()
-        self.pipeline = PipelinedExploration(cfg, self.prior, obs_dim) if cfg.async_collection else None
+        self.pipeline = PipelinedExploration(cfg, self.prior, obs_dim) if cfg.pipelined_collection else None
         self.threads_while_collecting = self._threads_while_collecting()
         self.counters = {"env_steps": 0, "primitives": 0, "updates": 0, "wall_time_s": 0.0}
         self.epoch = -1  # last completed epoch; -1 once warm-up is done

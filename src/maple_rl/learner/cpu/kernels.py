@@ -39,16 +39,16 @@ class CpuKernels(PlainKernels):
         self,
         critic: FusedStackedMLP,
         heads: Tensor,
-        log_pi_s: Tensor,
+        log_pi_task: Tensor,
         noise: Tensor,
         obs: Tensor,
         one_hots: Tensor,
-        alpha_s: Tensor,
-        alpha_p: Tensor,
+        alpha_task: Tensor,
+        alpha_param: Tensor,
     ) -> tuple[Tensor, Tensor, Tensor]:
         """As `PlainKernels.policy_objective`: the frozen critics' minimum and its x gradient without
         autograd (`FusedStackedMLP.frozen_min_with_x_grad`), then one `PolicyObjective` node."""
-        num_primitives, rows = log_pi_s.shape
+        num_primitives, rows = log_pi_task.shape
         sample = tanh_gaussian_sample(heads, noise)  # (K, B, P)
         dtype = critic.compute_dtype  # the critics' input is cast to it anyway: cast the K x smaller parts
         states = torch.cat(
@@ -62,13 +62,13 @@ class CpuKernels(PlainKernels):
         q, q_x_grad = critic.frozen_min_with_x_grad(states.view(flat, -1), sample.x.view(flat, -1))
         return PolicyObjective.apply(
             heads,
-            log_pi_s,
+            log_pi_task,
             noise,
             sample,
             q.view(num_primitives, rows),
             q_x_grad.view(num_primitives, rows, -1),
-            alpha_s,
-            alpha_p,
+            alpha_task,
+            alpha_param,
         )
 
     def watch_optimizer(self, optimizer: torch.optim.Optimizer, networks: Iterable[FusedStackedMLP]) -> None:

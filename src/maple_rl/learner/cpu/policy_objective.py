@@ -3,9 +3,10 @@
 Head k gives (mean, log-std) on state s; its parameters x = tanh(u), u = mean + exp(log-std) eps,
 are scored by the frozen twin critics, and
 
-    policy_loss = mean_s sum_k pi(k|s) (alpha_p log pi_p(x|s, k) + alpha_s log pi(k|s) - min Q(s, k, x))
+    policy_loss = mean_s sum_k pi(k|s) (alpha_param log pi_param(x|s, k) + alpha_task log pi(k|s)
+                                        - min Q(s, k, x))
 
-with the pi-weighted expectations of log pi(k|s) and log pi_p for the temperature losses. As torch
+with the pi-weighted expectations of log pi(k|s) and log pi_param for the temperature losses. As torch
 operations these are some 60 elementwise kernels forward and backward on (K, B, P) tensors, each a
 few microseconds of work and its call's fixed cost (docs/performance.md#learner-the-update). Here the
 transcendental functions run as a few vectorised torch calls and the rest, sums and gradients
@@ -68,39 +69,39 @@ def _numba_kernels() -> tuple:
     @numba.njit(cache=True, nogil=True, boundscheck=False, fastmath=FAST_MATH)
     def objective(
         weights: np.ndarray,
-        log_pi_s: np.ndarray,
-        log_pi_p: np.ndarray,
+        log_pi_task: np.ndarray,
+        log_pi_param: np.ndarray,
         q: np.ndarray,
         x: np.ndarray,
         std: np.ndarray,
         noise: np.ndarray,
         q_x_grad: np.ndarray,
         head_output: np.ndarray,
-        alpha_s: float,
-        alpha_p: float,
+        alpha_task: float,
+        alpha_param: float,
         scale: float,
-        grad_log_pi_s: np.ndarray,
+        grad_log_pi_task: np.ndarray,
         grad_output: np.ndarray,
     ) -> tuple[float, float, float]:
-        a_s, a_p, c = f32(alpha_s), f32(alpha_p), f32(scale)
-        loss = expected_log_pi_s = expected_log_pi_p = 0.0
+        a_task, a_param, c = f32(alpha_task), f32(alpha_param), f32(scale)
+        loss = expected_log_pi_task = expected_log_pi_param = 0.0
         for r in range(len(weights)):
             w = weights[r]
-            term = a_p * log_pi_p[r] + a_s * log_pi_s[r] - q[r]
+            term = a_param * log_pi_param[r] + a_task * log_pi_task[r] - q[r]
             loss += w * term
-            expected_log_pi_s += w * log_pi_s[r]
-            expected_log_pi_p += w * log_pi_p[r]
-            grad_log_pi_s[r] = c * w * (term + a_s)  # d w / d log pi(k|s) = w
-            g_log_pi_p, g_q = c * w * a_p, -c * w
+            expected_log_pi_task += w * log_pi_task[r]
+            expected_log_pi_param += w * log_pi_param[r]
+            grad_log_pi_task[r] = c * w * (term + a_task)  # d w / d log pi(k|s) = w
+            g_log_pi_param, g_q = c * w * a_param, -c * w
             x_r, s_r, n_r, q_r, h_r, g_r = x[r], std[r], noise[r], q_x_grad[r], head_output[r], grad_output[r]
             dims = len(x_r)
             for j in range(dims):
-                # d log pi_p / d u = 2 tanh(u) = 2 x; d x / d u = 1 - x^2
-                g_u = g_log_pi_p * two * x_r[j] + g_q * q_r[j] * (one - x_r[j] * x_r[j])
+                # d log pi_param / d u = 2 tanh(u) = 2 x; d x / d u = 1 - x^2
+                g_u = g_log_pi_param * two * x_r[j] + g_q * q_r[j] * (one - x_r[j] * x_r[j])
                 g_r[j] = g_u
                 raw = h_r[dims + j]  # the log-std before its clamp, which passes no gradient outside
-                g_r[dims + j] = g_u * s_r[j] * n_r[j] - g_log_pi_p if low <= raw <= high else zero
-        return scale * loss, scale * expected_log_pi_s, scale * expected_log_pi_p
+                g_r[dims + j] = g_u * s_r[j] * n_r[j] - g_log_pi_param if low <= raw <= high else zero
+        return scale * loss, scale * expected_log_pi_task, scale * expected_log_pi_param
 
     return log_prob_sums, objective
 
@@ -120,7 +121,7 @@ class TanhGaussianSample:
     """x = tanh(mean + std * noise) drawn from head outputs, with what the objective's gradients need."""
 
     x: Tensor  # (..., P)
-    log_prob: Tensor  # (...,) log pi_p(x), the tanh correction included
+    log_prob: Tensor  # (...,) log pi_param(x), the tanh correction included
     std: Tensor  # (..., P) exp(log-std), the log-std clamped
 
 
@@ -144,7 +145,7 @@ def tanh_gaussian_sample(output: Tensor, noise: Tensor) -> TanhGaussianSample:
 
 
 class PolicyObjective(torch.autograd.Function):
-    """(policy_loss, E[log pi(k|s)], E[log pi_p]) of one update from head outputs (K, B, 2P) and
+    """(policy_loss, E[log pi(k|s)], E[log pi_param]) of one update from head outputs (K, B, 2P) and
     log pi(k|s) (K, B), with the sample drawn from them, the critics' min Q (K, B) at its x and that
     min's gradient with respect to x (K, B, P). The loss is a scalar, so its gradients are formed in
     forward and backward scales them; the two expectations carry none (the temperature losses detach
@@ -155,46 +156,56 @@ class PolicyObjective(torch.autograd.Function):
     def forward(
         ctx,
         head_output: Tensor,
-        log_pi_s: Tensor,
+        log_pi_task: Tensor,
         noise: Tensor,
         sample: TanhGaussianSample,
         q: Tensor,
         q_x_grad: Tensor,
-        alpha_s: Tensor,
-        alpha_p: Tensor,
+        alpha_task: Tensor,
+        alpha_param: Tensor,
     ) -> tuple[Tensor, Tensor, Tensor]:
-        log_pi_s = log_pi_s.contiguous()  # (K, B), often a transposed view of the task policy's (B, K)
-        weights, scale = log_pi_s.exp(), 1.0 / log_pi_s.shape[-1]
-        tensors = (weights, log_pi_s, sample.log_prob, q, sample.x, sample.std, noise, q_x_grad, head_output)
+        log_pi_task = log_pi_task.contiguous()  # (K, B), often a transposed view of the task policy's (B, K)
+        weights, scale = log_pi_task.exp(), 1.0 / log_pi_task.shape[-1]
+        tensors = (
+            weights,
+            log_pi_task,
+            sample.log_prob,
+            q,
+            sample.x,
+            sample.std,
+            noise,
+            q_x_grad,
+            head_output,
+        )
         if _fused(*tensors):
             dims = noise.shape[-1]
-            grad_log_pi_s, grad_output = torch.empty_like(log_pi_s), torch.empty_like(head_output)
-            arrays = [_rows(t, None if t.shape == log_pi_s.shape else t.shape[-1]) for t in tensors]
+            grad_log_pi_task, grad_output = torch.empty_like(log_pi_task), torch.empty_like(head_output)
+            arrays = [_rows(t, None if t.shape == log_pi_task.shape else t.shape[-1]) for t in tensors]
             sums = _numba_kernels()[1](
                 *arrays,
-                float(alpha_s),
-                float(alpha_p),
+                float(alpha_task),
+                float(alpha_param),
                 scale,
-                _rows(grad_log_pi_s),
+                _rows(grad_log_pi_task),
                 _rows(grad_output, 2 * dims),
             )
-            loss, expected_log_pi_s, expected_log_pi_p = (torch.tensor(value) for value in sums)
+            loss, expected_log_pi_task, expected_log_pi_param = (torch.tensor(value) for value in sums)
         else:
-            term = alpha_p * sample.log_prob + alpha_s * log_pi_s - q
+            term = alpha_param * sample.log_prob + alpha_task * log_pi_task - q
             loss = (weights * term).sum() * scale
-            expected_log_pi_s = (weights * log_pi_s).sum() * scale
-            expected_log_pi_p = (weights * sample.log_prob).sum() * scale
-            grad_log_pi_s = scale * weights * (term + alpha_s)
-            g_log_pi_p, g_q = (scale * alpha_p * weights)[..., None], (-scale * weights)[..., None]
+            expected_log_pi_task = (weights * log_pi_task).sum() * scale
+            expected_log_pi_param = (weights * sample.log_prob).sum() * scale
+            grad_log_pi_task = scale * weights * (term + alpha_task)
+            g_log_pi_param, g_q = (scale * alpha_param * weights)[..., None], (-scale * weights)[..., None]
             x, raw_log_std = sample.x, head_output.chunk(2, dim=-1)[1]
-            g_u = 2.0 * g_log_pi_p * x + g_q * q_x_grad * (1.0 - x.square())  # d/du: 2 tanh(u), 1 - x^2
+            g_u = 2.0 * g_log_pi_param * x + g_q * q_x_grad * (1.0 - x.square())  # d/du: 2 tanh(u), 1 - x^2
             inside = (raw_log_std >= LOG_STD_MIN) & (raw_log_std <= LOG_STD_MAX)
-            grad_output = torch.cat([g_u, (g_u * sample.std * noise - g_log_pi_p) * inside], dim=-1)
-        ctx.save_for_backward(grad_output, grad_log_pi_s)
-        ctx.mark_non_differentiable(expected_log_pi_s, expected_log_pi_p)
-        return loss, expected_log_pi_s, expected_log_pi_p
+            grad_output = torch.cat([g_u, (g_u * sample.std * noise - g_log_pi_param) * inside], dim=-1)
+        ctx.save_for_backward(grad_output, grad_log_pi_task)
+        ctx.mark_non_differentiable(expected_log_pi_task, expected_log_pi_param)
+        return loss, expected_log_pi_task, expected_log_pi_param
 
     @staticmethod
     def backward(ctx, grad_loss: Tensor, *_expectation_grads: Tensor) -> tuple:
-        grad_output, grad_log_pi_s = ctx.saved_tensors
-        return grad_loss * grad_output, grad_loss * grad_log_pi_s, *([None] * 6)
+        grad_output, grad_log_pi_task = ctx.saved_tensors
+        return grad_loss * grad_output, grad_loss * grad_log_pi_task, *([None] * 6)

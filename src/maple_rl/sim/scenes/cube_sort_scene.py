@@ -27,7 +27,7 @@ CELL_WIDTH = 2 * GREY_HALF[1] / 3  # each cube's cell along y
 START_RANGE = Placement(x_range=(-0.09, 0.0), y_range=(-0.14, 0.14))  # white part, random yaw
 
 
-class CubeSort(TabletopScene):
+class MapleCubeSort(TabletopScene):
     """Three cubes to be sorted by size onto the grey strip, smallest on the left."""
 
     grey_half = GREY_HALF

@@ -28,7 +28,7 @@ class CubeSort(CubeSequenceTask):
     """Sort the cubes by size onto the grey strip, smallest on the left."""
 
     name = "cube_sort"
-    robosuite_env = "CubeSort"
+    robosuite_env = "MapleCubeSort"
     scene_module = "maple_rl.sim.scenes.cube_sort_scene"
     observed = ("cube_small", "cube_medium", "cube_large")
     order = ("cube_large", "cube_medium", "cube_small")

@@ -1,6 +1,6 @@
 """Pipelined exploration: a collector process on its own CPU explores while the learner updates.
 
-With `TrainConfig.async_collection`, a child process (multiprocessing "spawn") builds its own env and a
+With `TrainConfig.pipelined_collection`, a child process (multiprocessing "spawn") builds its own env and a
 CPU copy of the policy and runs the exploration of epoch N+1 while the trainer runs epoch N's gradient
 steps. The kernel on the project machines packs unpinned busy processes onto one vCPU, so the trainer
 pins itself to its first allowed CPU and the collector to the second (when two are allowed).
@@ -14,11 +14,11 @@ What changes against the synchronous loop (the original code's order):
   so epoch N+1's updates see them and epoch N's do not.
 - Each collection is seeded from the trainer's Generator (one draw per epoch, when it is requested);
   episode reset seeds and the policy's sampling noise come from that seed, not from the learner's
-  torch Generator. A run in async mode is therefore not equal to the same run in sync mode.
+  torch Generator. A pipelined run is therefore not equal to the same run in the synchronous loop.
 
 Exactness: a collection's outcome is a function of (policy weights, seed, config) only, and the
 request for the next epoch (weights + seed) is part of each restore point and checkpoint
-(`pending_collection`). Resuming an async run therefore continues bit-for-bit on CPU, as the
+(`pending_collection`). Resuming a pipelined run therefore continues bit-for-bit on CPU, as the
 synchronous mode does, also when a finished run is extended with more epochs.
 """
 
@@ -114,7 +114,7 @@ def _collector_main(
             return
 
 
-class AsyncCollector:
+class PipelinedCollector:
     """A collector process pinned to its own CPU, with at most one collection in flight."""
 
     def __init__(self, cfg: TrainConfig, prior: PriorKnowledge | None, obs_dim: int) -> None:
@@ -146,7 +146,7 @@ class AsyncCollector:
             self.process.join(SHUTDOWN_TIMEOUT_S)
             raise RuntimeError(
                 f"the collector process died (exit code {self.process.exitcode}); a script that trains "
-                "with async_collection must run as a file with an `if __name__ == '__main__':` guard"
+                "with pipelined_collection must run as a file with an `if __name__ == '__main__':` guard"
             ) from None
         self.in_flight = True
 
@@ -184,7 +184,7 @@ class AsyncCollector:
         self.conn.close()
         os.sched_setaffinity(0, self.learner_affinity)
 
-    def __enter__(self) -> AsyncCollector:
+    def __enter__(self) -> PipelinedCollector:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -192,18 +192,18 @@ class AsyncCollector:
 
 
 class PipelinedExploration:
-    """The trainer's exploration phase in async mode: epoch N+1 is collected during epoch N's updates."""
+    """The trainer's exploration phase when pipelined: epoch N+1 is collected during epoch N's updates."""
 
     def __init__(self, cfg: TrainConfig, prior: PriorKnowledge | None, obs_dim: int) -> None:
         self.cfg, self.prior, self.obs_dim = cfg, prior, obs_dim
-        self.collector: AsyncCollector | None = None
+        self.collector: PipelinedCollector | None = None
         self.pending: dict[str, Any] | None = None  # the next epoch's request (checkpointed)
         self.sent = False  # whether `pending` is in flight
 
     def start(self) -> None:
         """Start the collector process (its start-up then overlaps the warm-up)."""
         if self.collector is None:
-            self.collector = AsyncCollector(self.cfg, self.prior, self.obs_dim)
+            self.collector = PipelinedCollector(self.cfg, self.prior, self.obs_dim)
 
     def explore(self, agent: Any, rng: np.random.Generator, replay: Replay, more_epochs: bool) -> list:
         """This epoch's episodes, their transitions added to `replay`; then the next epoch's request."""

@@ -10,14 +10,14 @@ import torch
 
 import maple_rl
 from maple_rl.training import apply_overrides, load_preset, train
-from maple_rl.training.async_collector import AsyncCollector, collection_request, pinned_cpus
 from maple_rl.training.checkpoint import load_checkpoint
+from maple_rl.training.pipelined_collector import PipelinedCollector, collection_request, pinned_cpus
 from maple_rl.training.setup import build_agent
 
-ASYNC_TOY = {
+PIPELINED_TOY = {
     "env.task": "toy_point",
     "env.affordance_penalty": "2",
-    "async_collection": "true",
+    "pipelined_collection": "true",
     "seed": "2",
 }
 
@@ -30,9 +30,9 @@ def _rows(run_dir):
         ]
 
 
-def test_async_run_fills_the_replay_and_resumes_bit_for_bit(tmp_path):
+def test_pipelined_run_fills_the_replay_and_resumes_bit_for_bit(tmp_path):
     # Epoch 0, then extended to epoch 1: the request for epoch 1 is in the final checkpoint.
-    cfg = apply_overrides(load_preset("smoke"), {**ASYNC_TOY, "epochs": "1"})
+    cfg = apply_overrides(load_preset("smoke"), {**PIPELINED_TOY, "epochs": "1"})
     resumed = train(cfg, out=tmp_path / "a")
     train(apply_overrides(cfg, {"epochs": "2"}), resume=resumed)
     straight = train(apply_overrides(cfg, {"epochs": "2"}), out=tmp_path / "b")
@@ -53,7 +53,7 @@ def test_async_run_fills_the_replay_and_resumes_bit_for_bit(tmp_path):
 
 
 def test_collector_process_is_pinned_reports_errors_and_is_reaped_on_exceptions():
-    cfg = apply_overrides(load_preset("smoke"), ASYNC_TOY)
+    cfg = apply_overrides(load_preset("smoke"), PIPELINED_TOY)
     env = maple_rl.make("toy_point", **cfg.env.options())
     obs_dim = env.observation_space.shape[0]
     agent = build_agent(cfg, obs_dim, len(env.primitive_names), env.param_dim, "cpu")
@@ -61,7 +61,7 @@ def test_collector_process_is_pinned_reports_errors_and_is_reaped_on_exceptions(
     own_cpus, cpus = os.sched_getaffinity(0), pinned_cpus()
     threads = torch.get_num_threads()
     torch.set_num_threads(2)
-    with pytest.raises(KeyError, match="interrupted"), AsyncCollector(cfg, None, obs_dim) as collector:
+    with pytest.raises(KeyError, match="interrupted"), PipelinedCollector(cfg, None, obs_dim) as collector:
         pid = collector.process.pid
         # A budget of one horizon in primitives holds exactly one whole episode.
         collector.submit(env.horizon, "primitives", collection_request(agent, rng))
