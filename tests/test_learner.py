@@ -13,21 +13,20 @@ import numpy as np
 import pytest
 import torch
 
-from maple_rl.learner import Batch, HybridSAC, ReplayBuffer, SACConfig, UpdateNoise, networks
-from maple_rl.learner.kernels import relu_backward_, relu_masked_rows, scalar_output
-from maple_rl.learner.networks import (
-    MemberWeights,
-    StackedMLP,
-    StackedMLPFunction,
-    split_gaussian,
-    tanh_gaussian_log_prob,
-)
-from maple_rl.learner.policy_objective import PolicyObjective, tanh_gaussian_sample
-from maple_rl.learner.precision import BF16_OVERRIDE, ISA_FLAGS, cpu_has_bf16, cpu_info
+from maple_rl.learner import Batch, HybridSAC, ReplayBuffer, SACConfig, UpdateNoise, sac
+from maple_rl.learner.cpu import policy_objective, stacked
+from maple_rl.learner.cpu.cpuinfo import BF16_OVERRIDE, ISA_FLAGS, cpu_has_bf16, cpu_info
+from maple_rl.learner.cpu.kernels import CpuKernels
+from maple_rl.learner.cpu.policy_objective import PolicyObjective, tanh_gaussian_sample
+from maple_rl.learner.cpu.relu import relu_backward_, relu_masked_rows, scalar_output
+from maple_rl.learner.cpu.stacked import FusedStackedMLP, StackedMLPFunction
+from maple_rl.learner.cpu.threads import one_thread, resolve_threads
+from maple_rl.learner.cpu.weight_cache import MemberWeights
+from maple_rl.learner.kernels import PlainKernels
+from maple_rl.learner.networks import StackedMLP, split_gaussian, tanh_gaussian_log_prob
 from maple_rl.learner.reference import ReferenceHybridSAC
-from maple_rl.learner.sac import LOSS_KEYS
+from maple_rl.learner.sac import LOSS_KEYS, RENAMED_STATE_KEYS, select_kernels
 from maple_rl.learner.thread_invariance import update_is_thread_invariant
-from maple_rl.learner.threads import one_thread, resolve_threads
 
 OBS_DIM, K, P, BATCH = 21, 5, 7, 256  # MAPLE's Lift sizes, a smaller batch and width for speed
 NETWORK_LOSSES = {
@@ -77,7 +76,9 @@ def reference_gradients(reference: ReferenceHybridSAC, losses: dict) -> dict[str
     return grads
 
 
-def compare_with_reference(precision: str, seed: int) -> tuple[dict[str, float], dict[str, float]]:
+def compare_with_reference(
+    precision: str, seed: int, kernels: str = "auto"
+) -> tuple[dict[str, float], dict[str, float]]:
     """(relative loss errors, per-network gradient cosine similarities) of one update's losses.
 
     Compared after 20 fp32 updates at a high learning rate: at initialisation Q outputs are about 1e-3,
@@ -86,12 +87,12 @@ def compare_with_reference(precision: str, seed: int) -> tuple[dict[str, float],
     trained = make_agent("fp32", seed, lr=1e-3)
     for step in range(20):
         trained.update(random_batch(100 + step))
-    agent = make_agent(precision, seed)
+    agent = make_agent(precision, seed, kernels=kernels)
     agent.load_state_dict(trained.state_dict())
-    agent.set_epoch(300)  # non-zero parameter entropy target, so the alpha_p loss is not trivially 0
+    agent.set_epoch(300)  # non-zero parameter entropy target, so the alpha_param loss is not trivially 0
     with torch.no_grad():  # non-zero temperatures
-        agent.log_alpha_s.fill_(-0.7)
-        agent.log_alpha_p.fill_(0.4)
+        agent.log_alpha_task.fill_(-0.7)
+        agent.log_alpha_param.fill_(0.4)
     reference = ReferenceHybridSAC(agent)
     batch, noise = random_batch(seed), fixed_noise(seed)
     ours = agent.compute_losses(batch, noise)
@@ -109,18 +110,21 @@ def compare_with_reference(precision: str, seed: int) -> tuple[dict[str, float],
         cosines[network] = torch.nn.functional.cosine_similarity(mine, ref, dim=0).item()
         if precision == "fp32":
             torch.testing.assert_close(mine, ref, rtol=1e-4, atol=1e-6 * ref.abs().max().item())
-    for name in ("log_alpha_s", "log_alpha_p"):
+    for name in ("log_alpha_task", "log_alpha_param"):
         getattr(reference, name).grad = None
-    theirs["alpha_s_loss"].backward()
-    theirs["alpha_p_loss"].backward()
-    torch.testing.assert_close(agent.log_alpha_s.grad, reference.log_alpha_s.grad, rtol=1e-3, atol=1e-7)
-    torch.testing.assert_close(agent.log_alpha_p.grad, reference.log_alpha_p.grad, rtol=1e-3, atol=1e-7)
+    theirs["alpha_task_loss"].backward()
+    theirs["alpha_param_loss"].backward()
+    torch.testing.assert_close(agent.log_alpha_task.grad, reference.log_alpha_task.grad, rtol=1e-3, atol=1e-7)
+    torch.testing.assert_close(
+        agent.log_alpha_param.grad, reference.log_alpha_param.grad, rtol=1e-3, atol=1e-7
+    )
     return loss_errors, cosines
 
 
-def test_fp32_losses_and_gradients_match_the_reference():
+@pytest.mark.parametrize("kernels", ["auto", "plain"])  # the CPU machinery; plain torch ops
+def test_fp32_losses_and_gradients_match_the_reference(kernels):
     """One update's five losses and each network's gradients equal those of learner/losses.py (fp32)."""
-    loss_errors, cosines = compare_with_reference("fp32", seed=0)
+    loss_errors, cosines = compare_with_reference("fp32", seed=0, kernels=kernels)
     assert max(loss_errors.values()) < 1e-6, loss_errors
     assert min(cosines.values()) > 0.999999, cosines
 
@@ -131,6 +135,15 @@ def test_bf16_losses_and_gradients_stay_close_to_the_fp32_reference():
     # Documented bf16 tolerance: losses within 5e-4 relative, each network's gradient cosine >= 0.9999
     # (measured over seeds 0-2: losses within 8e-5, cosines >= 0.99997).
     loss_errors, cosines = compare_with_reference("bf16", seed=1)
+    assert max(loss_errors.values()) < 5e-4, loss_errors
+    assert min(cosines.values()) >= 0.9999, cosines
+
+
+def test_plain_bf16_autocast_stays_close_to_the_fp32_reference(monkeypatch):
+    """The plain kernels' bf16 (torch.autocast, as on a GPU) within the same tolerance as the CPU's."""
+    # Without bf16 units torch still computes bf16 matmuls, slowly; only the hardware check refuses them.
+    monkeypatch.setattr(sac, "use_bf16", lambda precision, device: precision == "bf16")
+    loss_errors, cosines = compare_with_reference("bf16", seed=1, kernels="plain")
     assert max(loss_errors.values()) < 5e-4, loss_errors
     assert min(cosines.values()) >= 0.9999, cosines
 
@@ -149,9 +162,10 @@ def test_cpu_info_names_the_cpu_and_its_instruction_set():
     assert info["cpu_model"] and info["cpu_isa"] in (*ISA_FLAGS, "other")
 
 
-def test_fp32_updates_match_the_reference_step_for_step():
+@pytest.mark.parametrize("kernels", ["auto", "plain"])
+def test_fp32_updates_match_the_reference_step_for_step(kernels):
     """Three updates of HybridSAC and of the reference on learner/losses.py: same losses, same weights."""
-    agent = make_agent("fp32", seed=2)
+    agent = make_agent("fp32", seed=2, kernels=kernels)
     reference = ReferenceHybridSAC(agent)
     for step in range(3):
         batch, noise = random_batch(10 + step), fixed_noise(20 + step)
@@ -161,8 +175,29 @@ def test_fp32_updates_match_the_reference_step_for_step():
     for network in ("task_policy", "param_policy", "q", "q_target"):
         for mine, ref in zip(getattr(agent, network).parameters(), reference.stacked(network), strict=True):
             torch.testing.assert_close(mine, ref, rtol=1e-5, atol=1e-7)
-    torch.testing.assert_close(agent.log_alpha_s, reference.log_alpha_s.detach())
-    torch.testing.assert_close(agent.log_alpha_p, reference.log_alpha_p.detach())
+    torch.testing.assert_close(agent.log_alpha_task, reference.log_alpha_task.detach())
+    torch.testing.assert_close(agent.log_alpha_param, reference.log_alpha_param.detach())
+
+
+def test_plain_kernels_touch_nothing_of_the_cpu_machinery(monkeypatch):
+    # sac.kernels=plain, and "auto" on every device but the CPU: plain torch ops, correct anywhere.
+    def refuse(*_args, **_kwargs):
+        raise AssertionError("the plain kernels called the CPU machinery")
+
+    monkeypatch.setattr(stacked, "linear", refuse)
+    monkeypatch.setattr(stacked.StackedMLPFunction, "apply", refuse)
+    monkeypatch.setattr(policy_objective, "_numba_kernels", refuse)
+    with pytest.raises(AssertionError, match="CPU machinery"):  # the patches reach the CPU kernels
+        make_agent("fp32").update(random_batch(0))
+    agent = make_agent("fp32", kernels="plain")
+    assert type(agent.kernels) is PlainKernels and type(agent.q) is StackedMLP
+    stats = agent.update(random_batch(0))
+    assert all(math.isfinite(value) for value in stats.values()), stats
+    agent.act(np.zeros(OBS_DIM, np.float32))
+    agent.act(np.zeros((3, OBS_DIM), np.float32), deterministic=True)
+    assert type(select_kernels("auto", torch.device("cuda"), torch.float32)) is PlainKernels
+    assert type(select_kernels("auto", torch.device("cpu"), torch.float32)) is CpuKernels
+    assert type(select_kernels("plain", torch.device("cpu"), torch.float32)) is PlainKernels
 
 
 def test_compiled_networks_give_the_same_updates():
@@ -224,14 +259,14 @@ def test_entropy_schedule_switches_after_the_configured_epoch():
     agent = make_agent("fp32")
     for epoch in (1, 201):
         agent.set_epoch(epoch)
-        assert agent.target_entropy_s == pytest.approx(0.97 * math.log(K))
-        assert agent.target_entropy_p == 0.0
+        assert agent.target_entropy_task == pytest.approx(0.97 * math.log(K))
+        assert agent.target_entropy_param == 0.0
     for epoch in (0, 202):
         agent.set_epoch(epoch)
-        assert agent.target_entropy_s == pytest.approx(0.5 * math.log(K))
-        assert agent.target_entropy_p == -P
+        assert agent.target_entropy_task == pytest.approx(0.5 * math.log(K))
+        assert agent.target_entropy_param == -P
     thesis = make_agent("fp32", entropy_switch_epoch=-1)
-    assert (thesis.target_entropy_s, thesis.target_entropy_p) == (pytest.approx(0.5 * math.log(K)), -P)
+    assert (thesis.target_entropy_task, thesis.target_entropy_param) == (pytest.approx(0.5 * math.log(K)), -P)
 
 
 def test_single_primitive_degenerates_to_flat_sac():
@@ -239,18 +274,18 @@ def test_single_primitive_degenerates_to_flat_sac():
     agent = HybridSAC(OBS_DIM, 1, P, SACConfig(precision="fp32", hidden_size=64))
     batch, noise = random_batch(4, num_primitives=1), fixed_noise(5, num_primitives=1)
     losses = agent.compute_losses(batch, noise)
-    # Flat SAC's actor loss, written out: mean(alpha_p log pi(x|s) - min Q(s, x)), x reparameterised.
+    # Flat SAC's actor loss, written out: mean(alpha_param log pi(x|s) - min Q(s, x)), x reparameterised.
     mean, log_std = split_gaussian(agent.param_policy(batch.obs)[0])
     pre_tanh = mean + log_std.exp() * noise.policy_eps[0]
     log_pi = tanh_gaussian_log_prob(noise.policy_eps[0], log_std, pre_tanh)
     q_in = torch.cat([batch.obs, torch.ones(BATCH, 1), torch.tanh(pre_tanh)], dim=-1)
-    flat_loss = (log_pi - agent.q(q_in).min(dim=0).values.squeeze(-1)).mean()  # alpha_p = 1 at start
+    flat_loss = (log_pi - agent.q(q_in).min(dim=0).values.squeeze(-1)).mean()  # alpha_param = 1 at start
     assert losses["policy_loss"].item() == pytest.approx(flat_loss.item(), rel=1e-6)
-    assert losses["alpha_s_loss"].item() == 0.0 and losses["entropy_s"].item() == 0.0
+    assert losses["alpha_task_loss"].item() == 0.0 and losses["entropy_task"].item() == 0.0
     for step in range(5):
         stats = agent.update(random_batch(step, num_primitives=1))
         assert all(math.isfinite(value) for value in stats.values()), stats
-        assert stats["alpha_s"] == 1.0 and stats["alpha_s_loss"] == 0.0
+        assert stats["alpha_task"] == 1.0 and stats["alpha_task_loss"] == 0.0
     k, x, probs = agent.act(np.zeros(OBS_DIM))
     assert k == 0 and probs.tolist() == [1.0] and x.shape == (P,)
 
@@ -275,6 +310,22 @@ def test_state_dict_round_trip_gives_identical_acting_and_next_update():
         torch.testing.assert_close(mine, theirs, rtol=0, atol=0)
     with pytest.raises(ValueError, match="obs_dim"):
         HybridSAC(OBS_DIM + 1, K, P, SACConfig(hidden_size=128)).load_state_dict(agent.state_dict())
+
+
+def test_checkpoints_of_older_versions_load():
+    # Before the temperatures were named task and param, a state_dict held log_alpha_s and log_alpha_p.
+    agent = make_agent("fp32", seed=4)
+    with torch.no_grad():
+        agent.log_alpha_task.fill_(-0.7)
+        agent.log_alpha_param.fill_(0.4)
+    older_names = {new: old for old, new in RENAMED_STATE_KEYS.items()}
+    older = {older_names.get(key, key): value for key, value in agent.state_dict().items()}
+    assert {"log_alpha_s", "log_alpha_p"} <= set(older) and "log_alpha_task" not in older
+    restored = make_agent("fp32", seed=5)
+    restored.load_state_dict(older)
+    assert (restored.log_alpha_task.item(), restored.log_alpha_param.item()) == pytest.approx((-0.7, 0.4))
+    for mine, theirs in zip(agent.q.parameters(), restored.q.parameters(), strict=True):
+        assert torch.equal(mine, theirs)
 
 
 def test_act_shapes_and_deterministic_choice():
@@ -332,13 +383,21 @@ def test_cached_compute_weights_follow_every_change_of_the_parameters():
     agent.load_state_dict(state)
     restored, _ = outputs_and_rebuilt()
     assert all(torch.equal(a, b) for a, b in zip(restored, before, strict=True))
+    copied = copy.deepcopy(agent)  # a copy's optimizer steps reach the copy's cached weights
+    invalidations = copied.q.weight_cache.invalidations
+    copied.update(random_batch(5))
+    assert copied.q.weight_cache.invalidations == invalidations + 1
+    agent = copied
+    after, rebuilt = outputs_and_rebuilt()
+    assert all(torch.equal(a, b) for a, b in zip(after, rebuilt, strict=True))
+    assert not any(torch.equal(a, b) for a, b in zip(after, restored, strict=True))
 
 
 @pytest.mark.parametrize("shared_input", [True, False])
 def test_stacked_mlp_hand_written_backward_matches_finite_differences(shared_input):
     # fp64 gradcheck of the one-node forward/backward: weights, biases and inputs, trainable or frozen.
     torch.manual_seed(0)
-    net = StackedMLP(3, 5, 4, 8, 2, 0.5, torch.float64).double()
+    net = FusedStackedMLP(3, 5, 4, 8, 2, 0.5, torch.float64).double()
     for param in net.parameters():
         param.data.normal_()
     shape = (6, 5) if shared_input else (3, 6, 5)
@@ -350,10 +409,11 @@ def test_stacked_mlp_hand_written_backward_matches_finite_differences(shared_inp
     assert torch.autograd.gradcheck(apply, (x, *[p.detach() for p in params]))
 
 
-def test_constant_rows_ride_along_without_changing_outputs_or_gradients():
+@pytest.mark.parametrize("network", [StackedMLP, FusedStackedMLP])
+def test_constant_rows_ride_along_without_changing_outputs_or_gradients(network):
     # The target's rows evaluated in the policy's matmuls must not leak into its gradients.
     torch.manual_seed(3)
-    net = StackedMLP(3, 5, 4, 8, 2, 0.5, torch.float64).double()
+    net = network(3, 5, 4, 8, 2, 0.5, torch.float64).double()
     x = torch.randn(6, 5, dtype=torch.float64)
     constants = [torch.randn(rows, 5, dtype=torch.float64) for rows in (0, 2, 3)]
     out, constant_outputs = net.forward_with_constants(x, constants)
@@ -370,34 +430,41 @@ def test_constant_rows_ride_along_without_changing_outputs_or_gradients():
 
 
 def test_frozen_critic_minimum_and_its_x_gradient_match_autograd(monkeypatch):
-    monkeypatch.setattr(networks, "CHUNK_ROWS", 3)  # 7 rows: chunks of 3, 3 and 1
+    # The CPU's minimum and x gradient without autograd against the plain network's, differentiated.
+    monkeypatch.setattr(stacked, "CHUNK_ROWS", 3)  # 7 rows: chunks of 3, 3 and 1
     torch.manual_seed(1)
-    critic = StackedMLP(2, 5, 1, 8, 2, 0.5, torch.float64).double()
-    for param in critic.parameters():
+    plain = StackedMLP(2, 5, 1, 8, 2, 0.5, torch.float64).double()
+    for param in plain.parameters():
         param.data.normal_()
+    critic = FusedStackedMLP(2, 5, 1, 8, 2, 0.5, torch.float64).double()
+    critic.load_state_dict(plain.state_dict())
     prefix, x = (
         torch.randn(7, 3, dtype=torch.float64),
         torch.randn(7, 2, dtype=torch.float64, requires_grad=True),
     )
-    both = critic(torch.cat([prefix, x], -1))[..., 0]
+    both = plain(torch.cat([prefix, x], -1))[..., 0]
     assert 0 < (both[0] < both[1]).sum() < 7  # each member gives the minimum of some rows
-    (expected_x_grad,) = torch.autograd.grad(both.min(0).values.sum(), x)
-    values, x_grad = critic.frozen_min(prefix, x)
-    torch.testing.assert_close(values, both.min(0).values, rtol=1e-12, atol=1e-12)
+    expected = plain.frozen_min(prefix, x)
+    torch.testing.assert_close(expected, both.min(0).values, rtol=0, atol=0)
+    expected.sum().backward()
+    assert all(param.grad is None for param in plain.parameters())  # frozen: x's gradient only
+    expected_x_grad = x.grad
+    values, x_grad = critic.frozen_min_with_x_grad(prefix, x)
+    torch.testing.assert_close(values, expected, rtol=1e-12, atol=1e-12)
     torch.testing.assert_close(x_grad, expected_x_grad, rtol=1e-12, atol=1e-12)
     assert not values.requires_grad and all(param.grad is None for param in critic.parameters())
 
 
-def plain_policy_objective(heads, log_pi_s, noise, q, q_x_grad, alpha_s, alpha_p):
+def plain_policy_objective(heads, log_pi_task, noise, q, q_x_grad, alpha_task, alpha_param):
     """The policy objective as autograd sees it in the reference, the critic's x gradient injected."""
     mean, log_std = split_gaussian(heads)
     pre_tanh = mean + log_std.exp() * noise
-    log_pi_p = tanh_gaussian_log_prob(noise, log_std, pre_tanh)
+    log_pi_param = tanh_gaussian_log_prob(noise, log_std, pre_tanh)
     x = torch.tanh(pre_tanh)
     q_new = q + ((x - x.detach()) * q_x_grad).sum(-1)  # value q, gradient q_x_grad
-    weights = log_pi_s.exp()
-    loss = (weights * (alpha_p * log_pi_p + alpha_s * log_pi_s - q_new)).sum(0).mean()
-    return loss, (weights * log_pi_s).sum(0).mean(), (weights * log_pi_p).sum(0).mean()
+    weights = log_pi_task.exp()
+    loss = (weights * (alpha_param * log_pi_param + alpha_task * log_pi_task - q_new)).sum(0).mean()
+    return loss, (weights * log_pi_task).sum(0).mean(), (weights * log_pi_param).sum(0).mean()
 
 
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])  # the numba passes; torch's formulas
@@ -408,11 +475,11 @@ def test_policy_objective_gradients_match_autograd_of_the_plain_loss(dtype):
     heads[1, :3, 0] = torch.tensor(
         [-30.0, 30.0, -60.0]
     )  # tanh saturated, past softplus's threshold, exp(-2u) inf
-    log_pi_s = torch.log_softmax(torch.randn(K, 64, generator=g, dtype=torch.float64), 0)
+    log_pi_task = torch.log_softmax(torch.randn(K, 64, generator=g, dtype=torch.float64), 0)
     noise, q_x_grad = (torch.randn(K, 64, P, generator=g, dtype=torch.float64) for _ in range(2))
-    q, alpha_s, alpha_p = torch.randn(K, 64, generator=g, dtype=torch.float64), 0.3, 0.7
-    inputs = [heads.requires_grad_(), log_pi_s.requires_grad_()]
-    expected = plain_policy_objective(*inputs, noise, q, q_x_grad, alpha_s, alpha_p)
+    q, alpha_task, alpha_param = torch.randn(K, 64, generator=g, dtype=torch.float64), 0.3, 0.7
+    inputs = [heads.requires_grad_(), log_pi_task.requires_grad_()]
+    expected = plain_policy_objective(*inputs, noise, q, q_x_grad, alpha_task, alpha_param)
     expected_grads = torch.autograd.grad(expected[0], inputs)
     ours = [t.detach().to(dtype).requires_grad_() for t in inputs]
     sample = tanh_gaussian_sample(ours[0].detach(), noise.to(dtype))
@@ -422,8 +489,8 @@ def test_policy_objective_gradients_match_autograd_of_the_plain_loss(dtype):
         sample,
         q.to(dtype),
         q_x_grad.to(dtype),
-        torch.tensor(alpha_s, dtype=torch.float64),
-        torch.tensor(alpha_p, dtype=torch.float64),
+        torch.tensor(alpha_task, dtype=torch.float64),
+        torch.tensor(alpha_param, dtype=torch.float64),
     )
     assert not got[1].requires_grad and not got[2].requires_grad
     got_grads = torch.autograd.grad(got[0], ours)
@@ -477,7 +544,7 @@ def test_bf16_update_is_bit_identical_at_one_and_two_threads():
 
 
 def test_acting_runs_on_one_thread_and_restores_the_learners_count(monkeypatch):
-    # Acting between simulator steps must not wake a second thread (5-8 ms a matmul on a busy CPU).
+    # Acting between simulator steps must not wake a second thread (it waits for a busy CPU).
     agent = make_agent("fp32")
     seen = []
     monkeypatch.setattr(agent, "_task_log_probs", lambda *a: seen.append(torch.get_num_threads()) or 1 / 0)

@@ -30,14 +30,15 @@ from tqdm import tqdm
 
 from maple_rl.errors import UserError
 from maple_rl.learner import ReplayBuffer
-from maple_rl.learner.precision import cpu_info, use_bf16
+from maple_rl.learner.cpu.cpuinfo import cpu_info
+from maple_rl.learner.cpu.threads import resolve_threads, set_threads
+from maple_rl.learner.precision import use_bf16
 from maple_rl.learner.thread_invariance import update_is_thread_invariant
-from maple_rl.learner.threads import resolve_threads, set_threads
-from maple_rl.training.async_collector import PipelinedExploration
 from maple_rl.training.checkpoint import find_checkpoint, load_checkpoint, save_checkpoint
 from maple_rl.training.collector import Collector, agent_obs_dim, build_prior, shaping_mean, summarize
 from maple_rl.training.config import TrainConfig, load_preset
 from maple_rl.training.interrupts import deferred_interrupts
+from maple_rl.training.pipelined_collector import PipelinedExploration
 from maple_rl.training.run_log import TRAIN_COLUMNS, RunLog, resident_mb
 from maple_rl.training.setup import build_agent, build_env, read_run_config, resolve_device
 from maple_rl.version import __version__
@@ -88,7 +89,7 @@ class Trainer:
     def __init__(self, cfg: TrainConfig, run_dir: Path, state: dict[str, Any] | None = None) -> None:
         self.cfg, self.run_dir = cfg, run_dir
         self.threads = resolve_threads(cfg.torch_threads)
-        torch.set_num_threads(self.threads)
+        set_threads(self.threads)
         random.seed(cfg.seed)
         torch.manual_seed(cfg.seed)
         self.rng = np.random.default_rng(cfg.seed)
@@ -102,7 +103,7 @@ class Trainer:
         self.journal = _ReplayJournal(self.replay)
         self.collector = Collector(self.env, self.agent, self.rng, self.prior, cfg.prior)
         self._check_budgets()
-        self.pipeline = PipelinedExploration(cfg, self.prior, obs_dim) if cfg.async_collection else None
+        self.pipeline = PipelinedExploration(cfg, self.prior, obs_dim) if cfg.pipelined_collection else None
         self.threads_while_collecting = self._threads_while_collecting()
         self.counters = {"env_steps": 0, "primitives": 0, "updates": 0, "wall_time_s": 0.0}
         self.epoch = -1  # last completed epoch; -1 once warm-up is done
