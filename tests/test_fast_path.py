@@ -158,6 +158,5 @@ def assert_bookkeeping_in_sync(fast: PrimitiveEnv, reference: PrimitiveEnv) -> N
     )
     hold = Command(pose[0], 0.0, 0.0, pose[1]).to_osc_action()[: reference.sim_env.action_dim]
     after = [env.sim_env.step(hold)[0]["robot0_eef_pos"] for env in (fast, reference)]
-    # Loose: where the last primitive left the arm in contact, one more step amplifies the paths' 1e-14
-    # torque differences into millimetres (5.5 mm on stack); a controller left out of sync moves by cm.
-    assert np.abs(after[0] - after[1]).max() < 1e-2
+    # Loose: contacts amplify 1e-14 torque differences into up to a few mm of object pose.
+    assert np.abs(after[0] - after[1]).max() < 5e-3
