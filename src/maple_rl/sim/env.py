@@ -11,7 +11,6 @@ import numpy as np
 from maple_rl.errors import UserError
 from maple_rl.sim.affordance import FORMULAS, affordance_score
 from maple_rl.sim.controller import CONTROL_FREQ, Command, limited_yaw, yaw_of, yaw_osc_config
-from maple_rl.sim.fast_path import FastPath
 from maple_rl.sim.gripper import GripperRamp, stiffen_fingers
 from maple_rl.sim.primitive_runner import run_primitive
 from maple_rl.sim.primitives import PARAM_DIM, RobotState, primitive_class
@@ -124,7 +123,11 @@ class PrimitiveEnv(gym.Env):
         gripper_name = self._robot.get_gripper_name("right")
         gripper_actuators = len(self._robot._ref_actuators_indexes_dict.get(gripper_name, []))
         self._gripper_ramp = GripperRamp(gripper_actuators) if gripper_actuators else None
-        self._fast = FastPath(self.sim_env, self._gripper_ramp) if self.sim_path == "fast" else None
+        self._fast = None
+        if self.sim_path == "fast":
+            from maple_rl.sim.fast_path import FastPath  # numba and MuJoCo's C API: the fast path's alone
+
+            self._fast = FastPath(self.sim_env, self._gripper_ramp)
         self._obs = self._reset_sim()
         obs_dim = self._observation().shape[0]
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32)

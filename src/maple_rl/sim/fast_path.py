@@ -6,12 +6,12 @@ robosuite 1.5's OSC_POSE in `yaw_osc_config` (uncoupled position/orientation, th
 kp and kd, lambda matrices, nullspace torques toward the controller's reset posture with kp 10,
 gravity compensation `qfrc_bias`, clipping to the actuators' ctrlrange) in one compiled loop that
 calls MuJoCo's C API in lite-physics order: mj_step1, Jacobian, mass matrix, control law, ctrl,
-mj_step2. The law solves with Cholesky factors instead of robosuite's inv/pinv and allocates nothing
-per substep (docs/performance.md derives the identities). The gripper command ramps on every substep
-as `sim.gripper.GripperRamp` moves it on robosuite's own stepping, mapped onto the finger actuators'
-control range as robosuite's gripper controller maps it. `sync` brings
-robosuite's bookkeeping back in line afterwards, so that `env.step`, observations, rewards and
-success checks read the same state as the reference path's.
+mj_step2. The law itself is `sim.osc_kernel.osc_torques`, which solves with Cholesky factors instead
+of robosuite's inv/pinv and allocates nothing per substep. The gripper command ramps on every
+substep as `sim.gripper.GripperRamp` moves it on robosuite's own stepping, mapped onto the finger
+actuators' control range as robosuite's gripper controller maps it. `sync` brings robosuite's
+bookkeeping back in line afterwards, so that `env.step`, observations, rewards and success checks
+read the same state as the reference path's.
 """
 
 from __future__ import annotations
@@ -28,11 +28,10 @@ from scipy.spatial.transform import Rotation
 
 from maple_rl.sim.controller import Command
 from maple_rl.sim.gripper import GripperRamp
+from maple_rl.sim.osc_kernel import ArmLaw, MjArrays, Workspace, osc_torques
 from maple_rl.sim.robosuite_setup import import_robosuite
 
-NULLSPACE_KP = 10.0  # robosuite's nullspace_torques default joint_kp
 SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
-SPD_PIVOT_MIN = 1e-12  # below this a Cholesky pivot counts as singular: fall back to robosuite's pinv
 
 
 def _mujoco_functions() -> tuple[Any, Any, Any]:
@@ -77,33 +76,6 @@ def _defers_post_action(sim_env: Any) -> bool:
     return env_class._post_action is MujocoEnv._post_action and env_class.reward in _state_only_rewards()
 
 
-class ArmLaw(NamedTuple):
-    """The live arm controller's parameters and the model's indices the law needs (fixed per reset)."""
-
-    site: int
-    dof: np.ndarray  # the arm's qvel indices
-    qpos_index: np.ndarray
-    kp: np.ndarray
-    kd: np.ndarray
-    initial_joint: np.ndarray  # nullspace posture target (the reset posture, reset noise included)
-    torque_low: np.ndarray
-    torque_high: np.ndarray
-    dof_madr: np.ndarray  # model.dof_Madr: where each dof's row starts in the sparse qM
-    dof_parentid: np.ndarray
-
-
-class MjArrays(NamedTuple):
-    """Views of the MjData arrays the law reads and writes (MuJoCo updates them in place)."""
-
-    qpos: np.ndarray
-    qvel: np.ndarray
-    qm: np.ndarray
-    qfrc_bias: np.ndarray
-    site_xpos: np.ndarray
-    site_xmat: np.ndarray
-    ctrl: np.ndarray
-
-
 class GripperLaw(NamedTuple):
     """The gripper actuators and their ramp: value += step per substep, ctrl = bias + weight * value."""
 
@@ -114,184 +86,6 @@ class GripperLaw(NamedTuple):
     weight: np.ndarray
     ctrl_low: np.ndarray
     ctrl_high: np.ndarray
-
-
-class Workspace(NamedTuple):
-    """Preallocated buffers: the kernel allocates nothing per substep."""
-
-    jacp: np.ndarray  # (3, nv), filled by mj_jacSite
-    jacr: np.ndarray
-    local_dof: np.ndarray  # (nv,) arm-local index of each dof, -1 outside the arm
-    jacobian: np.ndarray  # (6, n) arm columns
-    mass: np.ndarray  # (n, n) arm block of the mass matrix
-    lower: np.ndarray  # (n, n) its Cholesky factor
-    minv_jt: np.ndarray  # (n, 6) M^-1 J^T
-    gram: np.ndarray  # (6, 6) J M^-1 J^T, the inverse of robosuite's lambda_full
-    block3: np.ndarray  # (3, 3) its position or orientation block
-    lower3: np.ndarray
-    lower6: np.ndarray
-    column: np.ndarray  # (n,)
-    wrench: np.ndarray  # (6,) desired force/torque, then lambda_pos/ori times them
-    posture: np.ndarray  # (n,) u = kp (q0 - q) - kv qd
-    task_posture: np.ndarray  # (6,) J u, then lambda_full J u
-    torques: np.ndarray  # (n,)
-
-    @classmethod
-    def allocate(cls, nv: int, n: int) -> Workspace:
-        """Buffers for a model with `nv` dofs and an `n`-joint arm."""
-        return cls(
-            jacp=np.zeros((3, nv)),
-            jacr=np.zeros((3, nv)),
-            local_dof=np.full(nv, -1, dtype=np.int64),
-            jacobian=np.zeros((6, n)),
-            mass=np.zeros((n, n)),
-            lower=np.zeros((n, n)),
-            minv_jt=np.zeros((n, 6)),
-            gram=np.zeros((6, 6)),
-            block3=np.zeros((3, 3)),
-            lower3=np.zeros((3, 3)),
-            lower6=np.zeros((6, 6)),
-            column=np.zeros(n),
-            wrench=np.zeros(6),
-            posture=np.zeros(n),
-            task_posture=np.zeros(6),
-            torques=np.zeros(n),
-        )
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _cholesky(a: np.ndarray, lower: np.ndarray) -> bool:
-    """Lower Cholesky factor of the SPD matrix `a` into `lower`; False if a pivot is (near) singular."""
-    n = a.shape[0]
-    for j in range(n):
-        pivot = a[j, j]
-        for k in range(j):
-            pivot -= lower[j, k] * lower[j, k]
-        if pivot <= SPD_PIVOT_MIN * max(a[j, j], 1.0):
-            return False
-        lower[j, j] = np.sqrt(pivot)
-        for i in range(j + 1, n):
-            value = a[i, j]
-            for k in range(j):
-                value -= lower[i, k] * lower[j, k]
-            lower[i, j] = value / lower[j, j]
-    return True
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _cholesky_solve(lower: np.ndarray, b: np.ndarray) -> None:
-    """Solve (L L^T) x = b in place for the lower Cholesky factor L."""
-    n = lower.shape[0]
-    for i in range(n):
-        value = b[i]
-        for k in range(i):
-            value -= lower[i, k] * b[k]
-        b[i] = value / lower[i, i]
-    for i in range(n - 1, -1, -1):
-        value = b[i]
-        for k in range(i + 1, n):
-            value -= lower[k, i] * b[k]
-        b[i] = value / lower[i, i]
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _spd_solve(a: np.ndarray, b: np.ndarray, lower: np.ndarray) -> None:
-    """b <- pinv(a) b for the symmetric PSD `a`: Cholesky, or robosuite's pinv at a singularity."""
-    if _cholesky(a, lower):
-        _cholesky_solve(lower, b)
-    else:
-        b[:] = np.linalg.pinv(a) @ b
-
-
-@numba.njit(cache=True, error_model="numpy")
-def _osc_torques(
-    law: ArmLaw, goal_pos: np.ndarray, goal_ori: np.ndarray, mjdata: MjArrays, work: Workspace
-) -> None:
-    """robosuite's OSC_POSE torques (uncoupled, nullspace posture, gravity) at the current kinematics
-    into `work.torques`, from mj_jacSite's `jacp`/`jacr`.
-
-    Same quantities as robosuite's opspace_matrices without forming inverses: X = M^-1 J^T by a
-    Cholesky of the arm's mass block; lambda_pos/ori times the force/torque by 3x3 solves; the
-    nullspace term N^T M u = M u - J^T lambda_full J u (since M^-1 M u = u).
-    """
-    dof, qpos, qvel, qm = law.dof, mjdata.qpos, mjdata.qvel, mjdata.qm
-    jacp, jacr, site, kp, kd = work.jacp, work.jacr, law.site, law.kp, law.kd
-    n = dof.shape[0]
-    jac, mass, lower, x, gram = work.jacobian, work.mass, work.lower, work.minv_jt, work.gram
-    for i in range(n):
-        for r in range(3):
-            jac[r, i] = jacp[r, dof[i]]
-            jac[3 + r, i] = jacr[r, dof[i]]
-    # The arm block of MuJoCo's sparse mass matrix: row i holds dof i and then its ancestors.
-    local = work.local_dof
-    local[:] = -1
-    mass[:, :] = 0.0
-    for i in range(n):
-        local[dof[i]] = i
-    for i in range(n):
-        address = law.dof_madr[dof[i]]
-        j = dof[i]
-        while j >= 0:
-            if local[j] >= 0:
-                mass[i, local[j]] = qm[address]
-                mass[local[j], i] = qm[address]
-            j = law.dof_parentid[j]
-            address += 1
-    # Site velocities from the full Jacobian and qvel, as robosuite's get_site_xvelp/xvelr do;
-    # the fixed base's own velocity is zero.
-    rotation = mjdata.site_xmat[site].reshape((3, 3))
-    wrench = work.wrench
-    for r in range(3):
-        lin_vel = 0.0
-        ang_vel = 0.0
-        for k in range(qvel.shape[0]):
-            lin_vel += jacp[r, k] * qvel[k]
-            ang_vel += jacr[r, k] * qvel[k]
-        a, b = (r + 1) % 3, (r + 2) % 3
-        ori_error = 0.0
-        for c in range(3):  # sum over columns of cross(current[:, c], goal[:, c]), component r
-            ori_error += rotation[a, c] * goal_ori[b, c] - rotation[b, c] * goal_ori[a, c]
-        wrench[r] = kp[r] * (goal_pos[r] - mjdata.site_xpos[site, r]) - kd[r] * lin_vel
-        wrench[3 + r] = kp[3 + r] * (0.5 * ori_error) - kd[3 + r] * ang_vel
-
-    if not _cholesky(mass, lower):
-        lower[:, :] = np.linalg.cholesky(mass)  # raises: the arm's mass matrix is always SPD
-    for c in range(6):
-        column = work.column
-        column[:] = jac[c]
-        _cholesky_solve(lower, column)
-        x[:, c] = column
-    for r in range(6):
-        for c in range(6):
-            value = 0.0
-            for k in range(n):
-                value += jac[r, k] * x[k, c]
-            gram[r, c] = value
-    # Uncoupled position / orientation: lambda_pos @ force, lambda_ori @ torque.
-    block = work.block3
-    for offset in (0, 3):
-        block[:, :] = gram[offset : offset + 3, offset : offset + 3]
-        _spd_solve(block, wrench[offset : offset + 3], work.lower3)
-
-    nullspace_kv = 2.0 * np.sqrt(NULLSPACE_KP)
-    u, task_u = work.posture, work.task_posture
-    for i in range(n):
-        u[i] = NULLSPACE_KP * (law.initial_joint[i] - qpos[law.qpos_index[i]]) - nullspace_kv * qvel[dof[i]]
-    for r in range(6):
-        value = 0.0
-        for k in range(n):
-            value += jac[r, k] * u[k]
-        task_u[r] = value
-    _spd_solve(gram, task_u, work.lower6)
-
-    torques = work.torques
-    for i in range(n):
-        value = mjdata.qfrc_bias[dof[i]]
-        for k in range(n):
-            value += mass[i, k] * u[k]
-        for r in range(6):
-            value += jac[r, i] * (wrench[r] - task_u[r])
-        torques[i] = value
 
 
 @numba.njit(cache=False)  # calls ctypes functions by address: not cacheable across processes
@@ -312,7 +106,7 @@ def _control_step(
     for _ in range(substeps):
         MJ_STEP1(model, data)  # kinematics, mass matrix (mj_crb), qfrc_bias for the current state
         MJ_JAC_SITE(model, data, work.jacp.ctypes.data, work.jacr.ctypes.data, law.site)
-        _osc_torques(law, goal_pos, goal_ori, mjdata, work)
+        osc_torques(law, goal_pos, goal_ori, mjdata, work)
         for i in range(arm_actuators.shape[0]):
             value = min(max(work.torques[i], law.torque_low[i]), law.torque_high[i])
             mjdata.ctrl[arm_actuators[i]] = value
@@ -386,7 +180,7 @@ class FastPath:
         action = command.to_osc_action()
         mujoco.mj_jacSite(sim.model._model, sim.data._data, self._work.jacp, self._work.jacr, law.site)
         goal_ori = Rotation.from_rotvec(action[3:6]).as_matrix()
-        _osc_torques(law, np.array(action[:3]), goal_ori, self._mjdata, self._work)
+        osc_torques(law, np.array(action[:3]), goal_ori, self._mjdata, self._work)
         return self._work.torques.copy()
 
     def step(self, command: Command) -> None:
