@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from maple_rl.sim.osc_kernel import NULLSPACE_KP, ArmLaw, MjArrays, Workspace, osc_torques
+from maple_rl.sim.osc_kernel import NULLSPACE_KP, ArmLaw, KernelBuffers, MjArrays, osc_torques
 
 # A scene's dofs as MuJoCo orders them: a free object (6 dofs, a chain), the 7-dof arm (a chain from
 # the world), two fingers hanging off the arm's last dof.
@@ -80,7 +80,7 @@ def random_case(rng: np.random.Generator, zero_z_row: bool = False) -> dict:
     }
 
 
-def kernel_torques(case: dict, work: Workspace) -> np.ndarray:
+def kernel_torques(case: dict, work: KernelBuffers) -> np.ndarray:
     qm, madr = sparse(case["mass"])
     law = ArmLaw(
         site=SITE,
@@ -132,7 +132,7 @@ def reference_torques(case: dict) -> np.ndarray:
 
 def test_the_kernel_is_robosuites_osc_law():
     rng = np.random.default_rng(0)
-    work = Workspace.allocate(NV, N)  # reused across states, as the fast path reuses it
+    work = KernelBuffers.allocate(NV, N)  # reused across states, as the fast path reuses it
     for _ in range(5):
         case = random_case(rng)
         expected = reference_torques(case)
@@ -143,7 +143,7 @@ def test_the_kernel_is_robosuites_osc_law():
 def test_a_singular_block_falls_back_to_pinv():
     rng = np.random.default_rng(1)
     case = random_case(rng, zero_z_row=True)
-    work = Workspace.allocate(NV, N)
+    work = KernelBuffers.allocate(NV, N)
     expected = reference_torques(case)
     got = kernel_torques(case, work)
     assert np.isfinite(got).all()

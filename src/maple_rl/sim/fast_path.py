@@ -28,7 +28,7 @@ from scipy.spatial.transform import Rotation
 
 from maple_rl.sim.controller import Command
 from maple_rl.sim.gripper import GripperRamp
-from maple_rl.sim.osc_kernel import ArmLaw, MjArrays, Workspace, osc_torques
+from maple_rl.sim.osc_kernel import ArmLaw, KernelBuffers, MjArrays, osc_torques
 from maple_rl.sim.robosuite_setup import import_robosuite
 
 SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
@@ -99,7 +99,7 @@ def _control_step(
     goal_pos: np.ndarray,
     goal_ori: np.ndarray,
     mjdata: MjArrays,
-    work: Workspace,
+    work: KernelBuffers,
 ) -> None:
     """`substeps` physics substeps of OSC toward (goal_pos, goal_ori) with the gripper command
     ramping, in lite-physics order."""
@@ -138,7 +138,7 @@ class FastPath:
         self._controller: Any = None  # the arm controller `_law` was read from
         self._law: ArmLaw | None = None
         self._mjdata: MjArrays | None = None
-        self._work: Workspace | None = None
+        self._work: KernelBuffers | None = None
         self._last_goal: tuple[np.ndarray, np.ndarray] | None = None
         # robosuite's reward is most of the Python cost of a control step; where it depends on the
         # current state alone it runs once per primitive (in `sync`) instead of once per step. Then
@@ -169,7 +169,7 @@ class FastPath:
             self._mjdata = MjArrays(
                 data.qpos, data.qvel, data.qM, data.qfrc_bias, data.site_xpos, data.site_xmat, data.ctrl
             )
-            self._work = Workspace.allocate(model.nv, len(self._law.dof))
+            self._work = KernelBuffers.allocate(model.nv, len(self._law.dof))
             self._controller = controller
         return self._law
 

@@ -46,7 +46,7 @@ class MjArrays(NamedTuple):
     ctrl: np.ndarray
 
 
-class Workspace(NamedTuple):
+class KernelBuffers(NamedTuple):
     """Preallocated buffers: the kernel allocates nothing per substep."""
 
     jacp: np.ndarray  # (3, nv), filled by mj_jacSite
@@ -67,7 +67,7 @@ class Workspace(NamedTuple):
     torques: np.ndarray  # (n,)
 
     @classmethod
-    def allocate(cls, nv: int, n: int) -> Workspace:
+    def allocate(cls, nv: int, n: int) -> KernelBuffers:
         """Buffers for a model with `nv` dofs and an `n`-joint arm."""
         return cls(
             jacp=np.zeros((3, nv)),
@@ -135,7 +135,7 @@ def _spd_solve(a: np.ndarray, b: np.ndarray, lower: np.ndarray) -> None:
 
 @numba.njit(cache=True, error_model="numpy")
 def osc_torques(
-    law: ArmLaw, goal_pos: np.ndarray, goal_ori: np.ndarray, mjdata: MjArrays, work: Workspace
+    law: ArmLaw, goal_pos: np.ndarray, goal_ori: np.ndarray, mjdata: MjArrays, work: KernelBuffers
 ) -> None:
     """robosuite's OSC_POSE arm torques toward the goal pose, unclipped, into `work.torques`."""
     # The inputs: the site Jacobian in `work.jacp`/`jacr` (all dofs), the state in `mjdata`. The
