@@ -20,12 +20,13 @@ import numpy as np
 # columns are the end-effector axes expressed in the world frame.
 DOWN = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 
-# MAPLE's yaw range is about pi wide, centred on the reset orientation (spec section 1).
+# MAPLE's yaw range is about pi wide, centred on the reset orientation
+# (docs/original_code.md#controller, "Yaw mapping").
 YAW_LIMIT = np.pi / 2
 KP = 150.0
 # Largest yaw change commanded per control step. Sending a yaw goal far from the current yaw makes
-# robosuite 1.5's OSC swing the wrist into joint 6's limit (measured: 8 of 12 large aligns failed
-# unlimited, 12 of 12 succeeded at 0.3 rad per step); the original's atomic yaw step is 0.5 rad.
+# robosuite 1.5's OSC swing the wrist into joint 6's limit (docs/fidelity.md#gripper-and-primitives,
+# "Yaw rate"); the original's atomic yaw step is 0.5 rad.
 MAX_YAW_STEP = 0.3
 CONTROL_FREQ = 10  # Hz, as in the original code (50 physics substeps of 2 ms)
 

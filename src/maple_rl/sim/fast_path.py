@@ -1,17 +1,17 @@
 """The fast primitive-execution path: robosuite's OSC law, 50 substeps at a time, in one numba kernel.
 
-robosuite's `env.step` spends about 85 % of its time in Python around the physics (the controller
-stack runs on every 2 ms substep). `FastPath.step` runs one 10 Hz control step with the same law as
-robosuite 1.5's OSC_POSE in `yaw_osc_config` (uncoupled position/orientation, the live controller's
-kp and kd, lambda matrices, nullspace torques toward the controller's reset posture with kp 10,
-gravity compensation `qfrc_bias`, clipping to the actuators' ctrlrange) in one compiled loop that
-calls MuJoCo's C API in lite-physics order: mj_step1, Jacobian, mass matrix, control law, ctrl,
-mj_step2. The law itself is `sim.osc_kernel.osc_torques`, which solves with Cholesky factors instead
-of robosuite's inv/pinv and allocates nothing per substep. The gripper command ramps on every
-substep as `sim.gripper.GripperRamp` moves it on robosuite's own stepping, mapped onto the finger
-actuators' control range as robosuite's gripper controller maps it. `sync` brings robosuite's
-bookkeeping back in line afterwards, so that `env.step`, observations, rewards and success checks
-read the same state as the reference path's.
+robosuite's `env.step` spends most of its time in Python around the physics (the controller stack
+runs on every 2 ms substep; docs/performance.md#simulation-the-fast-path). `FastPath.step` runs one
+10 Hz control step with the same law as robosuite 1.5's OSC_POSE in `yaw_osc_config` (uncoupled
+position/orientation, the live controller's kp and kd, lambda matrices, nullspace torques toward the
+controller's reset posture with kp 10, gravity compensation `qfrc_bias`, clipping to the actuators'
+ctrlrange) in one compiled loop that calls MuJoCo's C API in lite-physics order: mj_step1, Jacobian,
+mass matrix, control law, ctrl, mj_step2. The law itself is `sim.osc_kernel.osc_torques`, which
+solves with Cholesky factors instead of robosuite's inv/pinv and allocates nothing per substep. The
+gripper command ramps on every substep as `sim.gripper.GripperRamp` moves it on robosuite's own
+stepping, mapped onto the finger actuators' control range as robosuite's gripper controller maps it.
+`sync` brings robosuite's bookkeeping back in line afterwards, so that `env.step`, observations,
+rewards and success checks read the same state as the reference path's.
 """
 
 from __future__ import annotations
@@ -144,7 +144,8 @@ class FastPath:
         # current state alone it runs once per primitive (in `sync`) instead of once per step. Then
         # nothing reads the wrist force/torque sensors between control steps either, so they are
         # computed on each step's last substep only (they are outputs: the dynamics are unchanged;
-        # with many contacts mj_rnePostConstraint for them is about 15 % of mj_step).
+        # with many contacts their mj_rnePostConstraint is a noticeable part of a substep:
+        # docs/performance.md#simulation-the-fast-path).
         self._defer_post_action = _defers_post_action(sim_env)
         self._pending_action: np.ndarray | None = None
 

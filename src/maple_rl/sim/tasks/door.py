@@ -1,4 +1,6 @@
-"""Door: turn the latched handle and pull the door open (spec section 3; robosuite's Door, its reward).
+"""Door: turn the latched handle and pull the door open (robosuite's Door, its reward).
+
+The original's reward and success: docs/original_code.md#environments-and-task-rewards.
 
 Geometry in robosuite 1.5 (measured): the door panel stands in the x-z plane at y ~ -0.35, its hinge
 (axis +z) at the robot-side edge x ~ -0.45, the lever handle at about (-0.14, -0.25, 1.075) pointing

@@ -1,12 +1,13 @@
-"""Wipe: wipe all the dirt markers off the table (spec section 3; robosuite's Wipe, MAPLE's changes).
+"""Wipe: wipe all the dirt markers off the table (robosuite's Wipe, MAPLE's changes).
 
-MAPLE's changes: 150 markers, table at (0.05, 0, 0.8), no early termination, the condensed object
-state plus the wiper's contact flag, and its own reward. The scene (`scenes/wipe_scene.py`) marks
-markers wiped the fork's way inside robosuite's `reward()`, which both simulation paths call after
-every control step. Control is position-only with P = 6 (the original's OSC_POSITION with the
-WipingGripper), and every position refers to the pad's centre, the fork's grip site: robosuite
-1.5's sits 1.5 cm further along the gripper's axis, on the wiping face (`grippers/wiping_gripper.xml`
-of both). The gripper holds its reset orientation, so the pad is tilted (see the scripted strokes).
+MAPLE's changes (docs/original_code.md#environments-and-task-rewards): 150 markers, table at
+(0.05, 0, 0.8), no early termination, the condensed object state plus the wiper's contact flag, and
+its own reward. The scene (`scenes/wipe_scene.py`) marks markers wiped the fork's way inside
+robosuite's `reward()`, which both simulation paths call after every control step. Control is
+position-only with P = 6 (the original's OSC_POSITION with the WipingGripper), and every position
+refers to the pad's centre, the fork's grip site: robosuite 1.5's sits 1.5 cm further along the
+gripper's axis, on the wiping face (`grippers/wiping_gripper.xml` of both). The gripper holds its
+reset orientation, so the pad is tilted (see the scripted strokes).
 """
 
 from __future__ import annotations
