@@ -501,12 +501,14 @@ def test_policy_objective_gradients_match_autograd_of_the_plain_loss(dtype):
     assert torch.equal(got_grads[0][0, :2, P], torch.zeros(2, dtype=dtype))  # no gradient where clamped
 
 
-def test_bf16_relu_backward_kernels_equal_torchs_threshold_backward():
-    # The numba passes on raw bf16 bits against torch's kernels (the fallback for other layouts).
+@pytest.mark.parametrize("dtype", [torch.bfloat16, torch.float32])
+def test_relu_backward_kernels_equal_torchs_threshold_backward(dtype):
+    # The numba passes (raw bits in bf16, values in fp32) against torch's kernels, which stay the
+    # fallback for other layouts and dtypes (fp64 here).
     torch.manual_seed(2)
-    activation = torch.randn(300, 40).relu().bfloat16()
+    activation = torch.randn(300, 40).relu().to(dtype)
     activation[0, :4] = torch.tensor([-0.0, 0.0, 1e-38, float("nan")])  # signed zero, subnormal, NaN
-    grad = torch.randn(300, 40).bfloat16()
+    grad = torch.randn(300, 40).to(dtype)
     expected = torch.ops.aten.threshold_backward(grad, activation, 0)
     bias_grad = torch.full((40,), 7.0)
     masked = relu_backward_(grad.clone(), activation, bias_grad)
@@ -517,19 +519,19 @@ def test_bf16_relu_backward_kernels_equal_torchs_threshold_backward():
     assert torch.equal(strided, expected)
     rows = torch.tensor([5, 0, 299, 5])  # masks that read the activation through a row index
     rows_expected = torch.ops.aten.threshold_backward(grad[:4], activation[rows], 0)
-    for dtype in (torch.bfloat16, torch.float32):
-        masked = relu_backward_(grad[:4].to(dtype), activation.to(dtype), bias_grad, rows)
-        assert torch.equal(masked, rows_expected.to(dtype))
+    for compute in (dtype, torch.float64):  # the numba pass and torch's kernels
+        masked = relu_backward_(grad[:4].to(compute), activation.to(compute), bias_grad, rows)
+        assert torch.equal(masked, rows_expected.to(compute))
         torch.testing.assert_close(bias_grad, rows_expected.float().sum(0), rtol=1e-6, atol=1e-5)
-    row, bias = torch.randn(40).bfloat16(), torch.tensor([0.25]).bfloat16()
+    row, bias = torch.randn(40).to(dtype), torch.tensor([0.25]).to(dtype)
     row_expected = torch.ops.aten.threshold_backward(row.expand(4, 40), activation[rows], 0)
     out_expected = activation[1:].double() @ row.double() + 0.25  # row 0 holds the NaN
-    for dtype in (torch.bfloat16, torch.float32):  # the numba pass and torch's kernels
+    for compute in (dtype, torch.float64):
         assert torch.equal(
-            relu_masked_rows(activation.to(dtype), rows, row.to(dtype)), row_expected.to(dtype)
+            relu_masked_rows(activation.to(compute), rows, row.to(compute)), row_expected.to(compute)
         )
-        out = scalar_output(activation.to(dtype), row.to(dtype), bias.to(dtype))
-        assert out.dtype == torch.float32
+        out = scalar_output(activation.to(compute), row.to(compute), bias.to(compute))
+        assert out.dtype == torch.promote_types(compute, torch.float32)
         torch.testing.assert_close(out[1:].double(), out_expected, rtol=1e-5, atol=1e-5)
 
 

@@ -27,9 +27,11 @@ from maple_rl.learner.networks import StackedMLP
 FP32_ONEDNN_MIN_ROWS = 256  # fewer fp32 rows go through addmm (see `linear`)
 CHUNK_ROWS = 5120  # frozen-critic rows per chunk: fewer, larger calls are faster (per-call cost dominates)
 # Row counts that vary from update to update are padded to a multiple of a step, so that a few dozen
-# shapes occur, each compiled by oneDNN once: the target's sampled-head rows (about B / K each) to 64,
-# the frozen critics' minimum rows (0 to K x B) to 256.
-BF16_ROW_MULTIPLE = 64
+# shapes occur, each met by oneDNN once: oneDNN keeps a primitive for every shape it has seen (in
+# memory, in both dtypes) and compiles a kernel for each in bf16. The target's sampled-head rows
+# (about B / K each, through oneDNN in both dtypes) to 64; the frozen critics' minimum rows (0 to
+# K x B; their backward reaches oneDNN only in bf16, fp32 `mm` goes to the BLAS) to 256 in bf16.
+CONSTANT_ROW_MULTIPLE = 64
 FROZEN_ROW_MULTIPLE = 256
 
 
@@ -49,9 +51,9 @@ def linear(x: Tensor, weight_t: Tensor, bias: Tensor, relu: bool) -> Tensor:
     return out.relu_() if relu else out
 
 
-def padded_rows(rows: Tensor, dtype: torch.dtype, multiple: int = BF16_ROW_MULTIPLE) -> Tensor:
-    """`rows` (a row index or a matrix), its first row repeated to a multiple of `multiple` rows in bf16."""
-    padding = -len(rows) % multiple if dtype == torch.bfloat16 else 0
+def padded_rows(rows: Tensor, multiple: int) -> Tensor:
+    """`rows` (a row index or a matrix), its first row repeated to a multiple of `multiple` rows."""
+    padding = -len(rows) % multiple
     return torch.cat([rows, rows[:1].expand(padding, *rows.shape[1:])])
 
 
@@ -160,7 +162,7 @@ class FusedStackedMLP(StackedMLP):
         if not torch.is_grad_enabled():
             return super().forward_with_constants(x, constants)
         self._check_constants(constants)
-        padded = [padded_rows(constant, self.compute_dtype) for constant in constants]
+        padded = [padded_rows(constant, CONSTANT_ROW_MULTIPLE) for constant in constants]
         out, *constant_outputs = StackedMLPFunction.apply(
             x, self.member_weights(), padded, *self.weights, *self.biases
         )
@@ -200,7 +202,7 @@ class FusedStackedMLP(StackedMLP):
                 rows = (minimum == m).nonzero().squeeze(1)
                 if len(rows) == 0:
                     continue
-                padded = padded_rows(rows, mw.dtype, FROZEN_ROW_MULTIPLE)
+                padded = padded_rows(rows, FROZEN_ROW_MULTIPLE if mw.dtype == torch.bfloat16 else 1)
                 g = relu_masked_rows(h[-1], padded, mw.w_t[-1][m][0])  # d out / d (last pre-ReLU)
                 for layer in range(num_layers - 2, -1, -1):
                     g = torch.mm(g, mw.w_t[layer][m] if layer else mw.w_t[0][m][:, -x_dim:])
