@@ -20,7 +20,7 @@ RAMP_PER_SUBSTEP = 0.01  # robosuite 1.1 PandaGripper.speed, applied on every ph
 # At MuJoCo's 2 ms Euler step a finger (0.11 kg, joint damping 100) is linearly stable only for
 # kp below about 2e5; at 1e6 it chatters at the force limit wherever it reaches its target. 1e5
 # tracks the ramp as closely as the fork's fingers do and grips with the full 20 N once it squeezes
-# an object by 0.2 mm, without the chatter.
+# an object by 0.2 mm, without the chatter (docs/fidelity.md#gripper-and-primitives, "Finger actuators").
 FINGER_KP = 1e5
 
 

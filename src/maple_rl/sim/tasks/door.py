@@ -2,12 +2,11 @@
 
 The original's reward and success: docs/original_code.md#environments-and-task-rewards.
 
-Geometry in robosuite 1.5 (measured): the door panel stands in the x-z plane at y ~ -0.35, its hinge
-(axis +z) at the robot-side edge x ~ -0.45, the lever handle at about (-0.14, -0.25, 1.075) pointing
-toward the hinge and out toward the robot (+y). A positive hinge angle swings the free edge toward
-+y, so the door opens by pulling the handle toward the robot along the arc about the hinge. The
-latch turns about the door's normal either way (robosuite rewards |angle|); about 1.25 rad frees
-the latch tip from the frame.
+The hinge (axis +z) is on the door's robot-side edge and a positive hinge angle swings the free edge
+toward the robot (+y), so the door opens by pulling the handle toward the robot along the arc about
+the hinge. The latch turns about the door's normal either way (robosuite rewards |angle|) and frees
+its tip from the frame past UNLATCHED_ANGLE. Where panel, hinge and lever stand in robosuite 1.5:
+docs/tasks.md#door.
 """
 
 from __future__ import annotations
@@ -19,18 +18,18 @@ import numpy as np
 from maple_rl.sim.primitives import Workspace
 from maple_rl.sim.tasks.base import DEFAULT_THRESHOLDS, PlanStep, Task
 
-UNLATCHED_ANGLE = 1.25  # rad of handle: the latch tip clears the frame (measured: at 1.2 it still catches)
+UNLATCHED_ANGLE = 1.25  # rad of handle: the latch tip clears the frame (docs/tasks.md#door)
 AJAR_ANGLE = 0.05  # rad of hinge past which the latch tip is off the frame (the handle may spring back)
 PULL_ANGLE = 0.4  # rad of hinge the scripted plan aims at (the hinge stops at 0.4)
 LATCH_STEP = 0.4  # rad of handle arc per reach_osc step of the scripted plan (at most)
 MIN_LATCH_STEP = 0.25  # rad (at least: a shorter arc is within reach_osc's 2 cm of the lagging gripper)
 LATCH_MARGIN = 0.15  # rad the plan aims beyond UNLATCHED_ANGLE
 HINGE_STEP = 0.15  # rad of door arc per reach_osc step (larger pulls slip off the handle)
-# The Panda hand is about 20 cm long along its finger axis (world y here) and reaches the door panel
-# when the fingers straddle the lever; the door-side finger clears the lever's edge by millimetres.
-# With the gripper held at its reset tilt (4-12 degrees), aiming 1 cm toward the robot, 1.5 cm
-# toward the lever's tip and 2 cm low keeps that finger behind the lever (on 57 of seeds 0-59; a
-# finger landing on the lever turns it down and the grasp closes on nothing).
+# The Panda hand is long along its finger axis (world y here) and reaches the door panel when the
+# fingers straddle the lever, so the door-side finger barely clears the lever's edge. With the gripper
+# held at its reset tilt, aiming 1 cm toward the robot, 1.5 cm toward the lever's tip and 2 cm low
+# keeps that finger behind the lever (a finger landing on the lever turns it down and the grasp
+# closes on nothing; how often it works: docs/tasks.md#door).
 GRASP_OFFSET = np.array([-0.015, 0.01, -0.02])
 MAX_PLAN_STEPS = 20
 

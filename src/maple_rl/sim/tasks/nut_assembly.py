@@ -24,8 +24,8 @@ HANDLE_OFFSET = 0.06  # m: the handle's centre from the nut's centre, along the 
 ALIGN_TOLERANCE = 0.005  # m: the nut's centre this close to the peg's axis is lowered (1.1 cm clearance)
 LOWER_DEPTH = 0.03  # m: the lowering reach aims the nut's centre this far below the peg's top
 AROUND_PEG = 0.03  # m: the success check's distance from the peg's axis
-# A grasp that must turn the hand by more than about 1 rad runs out of steps (the arm turns about
-# 0.1 rad per step) and is repeated, and the re-aims over the peg are one-step reaches.
+# Room for a repeated grasp (one that must turn the hand far runs out of steps while the arm turns:
+# docs/tasks.md#nut_assembly) and for the re-aims over the peg, which are one-step reaches.
 MAX_PLAN_STEPS = 14
 
 

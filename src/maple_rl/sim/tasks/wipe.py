@@ -31,15 +31,14 @@ FORCE_SCALE = 100.0  # N: the force stage is F / 100 above the limit
 PRESS_MIN = 0.5  # N: between this and the limit (with contacts) the fork adds 0.001 per N
 PRESS_SCALE = 1000.0
 # The scripted strokes. The pad holds the reset orientation, its length along world y and its width
-# tilted 4-11 degrees, the edge toward the robot lowest: only a strip along that edge, 2-3 cm wide,
-# reaches below the markers' centres. So every stroke sweeps the pad's whole length toward the
-# robot (-x), which also keeps the tilt (a stroke away from the robot drags it to 15-35 degrees), in
-# pushes short enough that the strip moves less than its width per control step (markers are wiped
-# where the pad is at the end of each step).
-# Pad-centre z of every push's start and end. Pressed, the pad rests at about 0.816 with its low edge
-# 2-3 mm into the table top, so a push ends (within 2 cm) after 3-5 steps. Aimed at 0.80 the pushes
-# stall short of that and run all 20 steps (no scene of seeds 0-7 solved); aimed at 0.81 they press
-# less and need more strokes (6 of 8 solved, against 8 of 8).
+# tilted, the edge toward the robot lowest: only a narrow strip along that edge reaches below the
+# markers' centres. So every stroke sweeps the pad's whole length toward the robot (-x), which also
+# keeps the tilt (a stroke away from the robot drags it steeper), in pushes short enough that the
+# strip moves less than its width per control step (markers are wiped where the pad is at the end of
+# each step). The tilt and the strip's width: docs/tasks.md#wipe.
+# Pad-centre z of every push's start and end: a little below where the pressed pad rests, so that
+# the push presses it and still ends within 2 cm of its goal; lower, the pushes stall short and run
+# all their steps, higher they press less (the heights tried: docs/tasks.md#wipe).
 STROKE_HEIGHT = 0.805
 STROKE_STEP = 0.03  # m toward the robot per push
 BAND_HALF_WIDTH = 0.05  # m of world y about the pad's centre that a stroke wipes (the pad's is 0.06)
