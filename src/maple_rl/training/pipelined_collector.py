@@ -2,8 +2,9 @@
 
 With `TrainConfig.pipelined_collection`, a child process (multiprocessing "spawn") builds its own env and a
 CPU copy of the policy and runs the exploration of epoch N+1 while the trainer runs epoch N's gradient
-steps. The kernel on the project machines packs unpinned busy processes onto one vCPU, so the trainer
-pins itself to its first allowed CPU and the collector to the second (when two are allowed).
+steps. On small VMs the kernel can pack unpinned busy processes onto one vCPU
+(docs/performance.md#threads-and-the-allocator), so the trainer pins itself to its first allowed CPU
+and the collector to the second (when two are allowed).
 
 What changes against the synchronous loop (the original code's order):
 - The exploration data of epoch N+1 is collected by the policy as it was after epoch N-1's updates
