@@ -126,7 +126,8 @@ def _kernels(*tensors: Tensor) -> tuple | None:
     dtype = tensors[0].dtype
     if not all(t.device.type == "cpu" and t.dtype == dtype and t.is_contiguous() for t in tensors):
         return None
-    return {torch.bfloat16: _bf16_kernels, torch.float32: _fp32_kernels}.get(dtype, lambda: None)()
+    compiled = {torch.bfloat16: _bf16_kernels, torch.float32: _fp32_kernels}.get(dtype)
+    return None if compiled is None else compiled()
 
 
 def _array(tensor: Tensor) -> np.ndarray:
