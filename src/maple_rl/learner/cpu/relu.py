@@ -121,12 +121,15 @@ def _fp32_kernels() -> tuple:
     return mask_in_place, scalar_output, masked_rows
 
 
+_COMPILERS = {torch.bfloat16: _bf16_kernels, torch.float32: _fp32_kernels}  # dtype -> its kernels
+
+
 def _kernels(*tensors: Tensor) -> tuple | None:
     """The numba kernels for these tensors (contiguous CPU tensors, all bf16 or all fp32), else None."""
     dtype = tensors[0].dtype
     if not all(t.device.type == "cpu" and t.dtype == dtype and t.is_contiguous() for t in tensors):
         return None
-    compiled = {torch.bfloat16: _bf16_kernels, torch.float32: _fp32_kernels}.get(dtype)
+    compiled = _COMPILERS.get(dtype)
     return None if compiled is None else compiled()
 
 
