@@ -25,6 +25,7 @@ from maple_rl.learner.cpu.weight_cache import MemberWeights, WeightCache
 from maple_rl.learner.networks import StackedMLP
 
 FP32_ONEDNN_MIN_ROWS = 256  # fewer fp32 rows go through addmm (see `linear`)
+FP32_BLAS_MIN_OUT = 128  # fp32 layers with this many outputs or more go through addmm too
 CHUNK_ROWS = 5120  # frozen-critic rows per chunk: fewer, larger calls are faster (per-call cost dominates)
 # Row counts that vary from update to update are padded to a multiple of a step, so that a few dozen
 # shapes occur, each met by oneDNN once: oneDNN keeps a primitive for every shape it has seen (in
@@ -36,19 +37,36 @@ FROZEN_ROW_MULTIPLE = 256
 
 
 def linear(x: Tensor, weight_t: Tensor, bias: Tensor, relu: bool) -> Tensor:
-    """x @ weight_t.T + bias, then ReLU if asked; on the CPU one oneDNN matmul with bias and ReLU fused.
+    """x @ weight_t.T + bias, then ReLU if asked; on the CPU often one oneDNN matmul, bias and ReLU fused.
 
     A separate bias or ReLU pass over a large activation costs about as much as the bf16 matmul that
-    produced it; oneDNN applies both while the output tile is in registers. In fp32 on fewer rows
-    (acting, small batches) oneDNN's per-call setup dominates, so those go through addmm
-    (docs/performance.md#acting).
+    produced it; oneDNN applies both while the output tile is in registers. In fp32 the BLAS (addmm)
+    takes the rest: on fewer rows (acting, small batches), where oneDNN's per-call setup dominates, and
+    on wide outputs, where its sgemm beats oneDNN's fp32 inner product by more than the extra passes
+    cost, most at two threads (docs/performance.md#acting, #learner-the-update).
     """
     cpu = x.device.type == "cpu" and torch.backends.mkldnn.is_available()
-    fast_dtype = x.dtype == torch.bfloat16 or (x.dtype == torch.float32 and len(x) >= FP32_ONEDNN_MIN_ROWS)
+    fp32_onednn = len(x) >= FP32_ONEDNN_MIN_ROWS and len(weight_t) < FP32_BLAS_MIN_OUT
+    fast_dtype = x.dtype == torch.bfloat16 or (x.dtype == torch.float32 and fp32_onednn)
     if cpu and fast_dtype and not torch.compiler.is_compiling():  # under torch.compile, inductor decides
         return torch.ops.mkldnn._linear_pointwise(x, weight_t, bias, "relu" if relu else "none", [], "")
     out = torch.addmm(bias, x, weight_t.T)
     return out.relu_() if relu else out
+
+
+def member_products(g: Tensor, weights: Tensor) -> Tensor:
+    """(n, B, in): g (n, B, out) times each member's weights (n, in, out) transposed, g[m] @ weights[m].T.
+
+    In bf16 one bmm (oneDNN's, measured on AMX). In fp32 one BLAS matmul per member, each split over
+    all threads: the BLAS's bmm splits the members between the threads, unevenly where they do not
+    divide (5 heads on 2), and is several times slower for one output.
+    """
+    if g.dtype == torch.bfloat16:
+        return torch.bmm(g, weights.transpose(1, 2))
+    out = g.new_empty(*g.shape[:2], weights.shape[1])
+    for m in range(len(g)):
+        torch.mm(g[m], weights[m].T, out=out[m])
+    return out
 
 
 def padded_rows(rows: Tensor, multiple: int) -> Tensor:
@@ -123,7 +141,7 @@ class StackedMLPFunction(torch.autograd.Function):
                     grad_w_members[layer][m].copy_(torch.mm(h_in[m].T, g[m]))
             if layer == lowest and not need_x:
                 break
-            g = torch.bmm(g, mw.stacked[layer].transpose(1, 2))  # the members' input gradients at once
+            g = member_products(g, mw.stacked[layer])  # the members' input gradients
             if layer > lowest:  # h_in > 0 is where the ReLU below passed the gradient
                 for m in range(mw.num_members):
                     bias_grad = grad_b_rows[layer - 1][m] if need_b[layer - 1] else None
