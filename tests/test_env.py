@@ -10,6 +10,7 @@ import pytest
 
 from maple_rl.cli.main import main
 from maple_rl.sim.affordance import affordance_score
+from maple_rl.sim.tasks.base import PlanStep
 
 
 def test_spaces_and_observation_layout(lift_env):
@@ -90,6 +91,20 @@ def test_affordance_penalty_in_the_reward(lift_env):
     assert info["affordance"] == 0.0  # Lift affords no push
     assert reward == pytest.approx(info["task_reward"] - 15.0)
     _, reward, _, _, info = env.step((env.primitive_names.index("release"), np.zeros(7)))
+    assert info["affordance"] == 1.0 and reward == pytest.approx(info["task_reward"])
+
+
+def test_grasp_is_scored_at_its_target(lift_env):
+    """The original scores a grasp at its target against the cube's keypoint: a grasp 15 cm beside the
+    cube pays the penalty, one at the cube none."""
+    env = lift_env
+    env.reset(seed=0)
+    cube = env.sim_env.sim.data.body_xpos[env.sim_env.cube_body_id].copy()
+    _, reward, _, _, info = env.step(env.encode(PlanStep("grasp", pos=cube + [0.0, 0.15, 0.0], yaw=0.0)))
+    assert info["affordance"] < 0.2
+    assert reward == pytest.approx(info["task_reward"] - 15.0 * (1.0 - info["affordance"]))
+    env.reset(seed=0)
+    _, reward, _, _, info = env.step(env.encode(PlanStep("grasp", pos=cube, yaw=0.0)))
     assert info["affordance"] == 1.0 and reward == pytest.approx(info["task_reward"])
 
 

@@ -44,3 +44,7 @@ class Grasp(Primitive):
         else:
             self.reached = self.approach.update(state) is Phase.REACHED
         self.succeeded = self.close_steps >= CLOSE_STEPS
+
+    def affordance_point(self) -> np.ndarray:
+        """The grasp position."""
+        return self.goal
