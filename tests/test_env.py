@@ -10,6 +10,7 @@ import pytest
 
 from maple_rl.cli.main import main
 from maple_rl.sim.affordance import affordance_score
+from maple_rl.sim.primitives.base import PARAM_DIM, POS
 from maple_rl.sim.tasks.base import PlanStep
 
 
@@ -106,6 +107,22 @@ def test_grasp_is_scored_at_its_target(lift_env):
     env.reset(seed=0)
     _, reward, _, _, info = env.step(env.encode(PlanStep("grasp", pos=cube, yaw=0.0)))
     assert info["affordance"] == 1.0 and reward == pytest.approx(info["task_reward"])
+
+
+def test_every_aiming_primitive_is_scored_where_it_aims(lift_env):
+    """Every primitive that aims at a point (all but atomic and release) has its affordance scored
+    there, as in the original; atomic and release are always afforded."""
+    env = lift_env
+    env.reset(seed=0)
+    params = np.full(PARAM_DIM, 0.3)
+    for primitive in env.primitives:
+        primitive.reset(params, env.robot_state())
+        point = primitive.affordance_point()
+        if primitive.name in ("atomic", "release"):
+            assert point is None
+        else:
+            target = primitive.workspace.to_position(primitive.name, params[POS])
+            assert point is not None and np.allclose(point, target), primitive.name
 
 
 def test_horizon_truncates_in_low_level_steps(lift_env):
