@@ -21,7 +21,7 @@ from maple_rl.experiments.sequences import (
     task_sketch,
 )
 from maple_rl.experiments.stats import bootstrap_ci, iqm, mean_std
-from maple_rl.training.run_log import RENAMED_COLUMNS
+from maple_rl.training.run_log import MEMORY_COLUMNS, RENAMED_COLUMNS
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 PRIMITIVES = ("atomic", "reach", "grasp", "push", "release")
@@ -53,11 +53,13 @@ def make_run(
     stages: dict[str, list[float]] | None = None,
     episodes: dict[int, list[list[str]]] | None = None,
     clutter: dict[str, list[float]] | None = None,
+    memory: list[float] | None = None,
 ) -> Path:
     """Fabricate a run directory: config.json, progress.csv, eval/epoch_*.json, evaluations/clutter_*.json.
 
     `success[i]` and `returns[i]` are the evaluation at epoch i * eval_every; epochs in between have
-    empty eval cells, as the trainer writes them.
+    empty eval cells, as the trainer writes them. `memory[e]`: the trainer's RSS after epoch e (a
+    synchronous run: no collector), else no `mem/*` columns, as in runs of older versions.
     """
     run = (
         root / f"{task}__sac.hidden_size={hidden_size}__env.reward_multipliers={reward_multipliers}__s{seed}"
@@ -75,7 +77,7 @@ def make_run(
     (run / "config.json").write_text(json.dumps(config))
     stages = stages or {}
     returns = returns if returns is not None else [10.0 * s for s in success]
-    columns = progress_columns(list(stages))
+    columns = progress_columns(list(stages)) + (list(MEMORY_COLUMNS) if memory else [])
     with open(run / "progress.csv", "w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=columns)
         writer.writeheader()
@@ -89,6 +91,8 @@ def make_run(
             row["eval/episodes"] = 20 if evaluated else ""
             for name, values in stages.items():
                 row[f"eval/stage/{name}"] = values[i] if evaluated else ""
+            if memory:
+                row.update({MEMORY_COLUMNS[0]: memory[epoch], MEMORY_COLUMNS[1]: ""})
             writer.writerow(row)
     (run / "eval").mkdir()
     for epoch, sequences in (episodes or {}).items():
@@ -331,3 +335,14 @@ def test_epochs_to_success_counts_seeds_that_never_get_there_as_censored(tmp_pat
     assert table.rows[0][1:4] == ["3 of 3", "10 (s0), 10 (s1), 20 (s2)", "13.3"]
     with pytest.raises(ValueError, match="--threshold"):
         build_report([tmp_path], tmp_path / "bad", threshold=0)
+
+
+def test_memory_table_gives_each_runs_rss_at_epoch_10_at_its_last_epoch_and_its_peak(tmp_path):
+    rss = [1000.0 + epoch for epoch in range(30)]
+    rss[15] = 1400.0
+    make_run(tmp_path, "lift", 0, success=[0.0, 0.5, 0.9], memory=rss)
+    make_run(tmp_path, "lift", 1, success=[0.0, 0.5, 0.9])  # no mem/* columns: left out
+    report = build_report([tmp_path], tmp_path / "out")
+    table = next(table for table in report.tables if table.title.startswith("Resident memory"))
+    assert table.rows == [["lift", "0", "1,010", "1,029 (epoch 29)", "1,400", "-"]]
+    assert "| lift | 0 | 1,010 | 1,029 (epoch 29) | 1,400 | - |" in report.path.read_text()

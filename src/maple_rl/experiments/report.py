@@ -31,6 +31,7 @@ from maple_rl.experiments.tables import (
     Table,
     clutter_table,
     detail_table,
+    memory_table,
     sample_efficiency_table,
     staged_table,
     success_pivot_table,
@@ -172,6 +173,7 @@ def build_report(
         sample_efficiency_table(groups, threshold),
         staged_table(groups, final_window),
         clutter_table(groups),
+        memory_table(groups),
     )
     for optional in optional_tables:
         if optional is not None:

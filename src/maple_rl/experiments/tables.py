@@ -1,4 +1,5 @@
-"""Report tables: final success over seeds (thesis Tables 7.1 and 7.3) and clutter evaluations (Table 7.2)."""
+"""Report tables: final success over seeds (thesis Tables 7.1 and 7.3), clutter evaluations (Table 7.2),
+resident memory per run."""
 
 from __future__ import annotations
 
@@ -10,8 +11,11 @@ import numpy as np
 from maple_rl.experiments.grouping import TASK_FIELD, RunGroup
 from maple_rl.experiments.rundata import EVAL_RETURN, EVAL_SUCCESS, STAGE_PREFIX, RunData
 from maple_rl.experiments.stats import bootstrap_ci, iqm, mean_std
+from maple_rl.training.run_log import MEMORY_COLUMNS
 
 CLUTTER_ORDER = ("none", "low", "high")
+TRAINER_RSS, COLLECTOR_RSS = MEMORY_COLUMNS
+SOAK_EPOCH = 10  # the early epoch a run's resident memory is compared against
 
 
 @dataclass
@@ -187,3 +191,30 @@ def clutter_table(groups: Sequence[RunGroup]) -> Table | None:
                 [label, *(per_level[level].mean_std_text() if level in per_level else "" for level in levels)]
             )
     return table
+
+
+def memory_table(groups: Sequence[RunGroup]) -> Table | None:
+    """Per run: the trainer's resident memory (MB) after epoch 10, after its last epoch and at its peak,
+    and the pipelined collector's after its last epoch; None when no run logged it."""
+    table = Table(
+        "Resident memory per run (MB, progress.csv `mem/*`)",
+        ["configuration", "seed", f"epoch {SOAK_EPOCH}", "last epoch", "peak", "collector, last epoch"],
+    )
+    for group in groups:
+        for run in group.runs:
+            epochs, rss = run.eval_series(TRAINER_RSS)
+            if not rss.size:
+                continue
+            early = rss[epochs == SOAK_EPOCH]
+            collector = run.eval_series(COLLECTOR_RSS)[1]
+            table.rows.append(
+                [
+                    group.label(),
+                    str(run.seed),
+                    f"{early[0]:,.0f}" if early.size else "-",
+                    f"{rss[-1]:,.0f} (epoch {epochs[-1]})",
+                    f"{rss.max():,.0f}",
+                    f"{collector[-1]:,.0f}" if collector.size else "-",
+                ]
+            )
+    return table if table.rows else None
