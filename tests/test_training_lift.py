@@ -37,6 +37,13 @@ def test_lift_smoke_run_checkpoints_resumes_and_evaluates(tmp_path):
     rows = read_rows(run_dir)
     assert [r["epoch"] for r in rows] == ["0", "1"] and rows[0] == first_row
     assert {"eval/stage/grasp", "eval/stage/lift", "expl/usage/grasp", "expl/usage/release"} <= set(rows[0])
+    for row in rows:  # each primitive's mean affordance, whose call-weighted mean is the overall one
+        used = {key.split("/")[-1]: int(value) for key, value in row.items() if key.startswith("expl/usage/")}
+        scores = {name: float(row[f"expl/affordance/{name}"]) for name, count in used.items() if count}
+        assert all(row[f"expl/affordance/{name}"] == "" for name, count in used.items() if not count)
+        assert all(scores[name] == 1.0 for name in ("atomic", "release") if name in scores)
+        weighted = sum(used[name] * score for name, score in scores.items()) / sum(used.values())
+        assert float(row["expl/affordance_mean"]) == pytest.approx(weighted)
     # counters continue: one more 40-step episode, less the steps of a primitive the horizon cut (< 20)
     assert int(rows[1]["env_steps"]) > int(rows[0]["env_steps"]) + 20
     assert int(rows[1]["replay/size"]) > int(rows[0]["replay/size"])  # the replay was restored, then grew

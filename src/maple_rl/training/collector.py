@@ -189,7 +189,8 @@ class Collector:
 
 
 def summarize(episodes: list[EpisodeStats], primitive_names: list[str], prefix: str) -> dict[str, float]:
-    """progress.csv values of episodes: success rate, return, count, stages, usage counts, affordance."""
+    """progress.csv values of episodes: success rate, return, count, stages, usage counts, affordance (all
+    primitives and per primitive)."""
     if not episodes:
         return {}
     row: dict[str, float] = {
@@ -199,10 +200,14 @@ def summarize(episodes: list[EpisodeStats], primitive_names: list[str], prefix: 
     }
     for name in episodes[0].stage_success:
         row[f"{prefix}/stage/{name}"] = float(np.mean([e.stage_success.get(name, False) for e in episodes]))
-    used = [name for e in episodes for name in e.primitives]
+    calls = [(name, score) for e in episodes for name, score in zip(e.primitives, e.affordances, strict=True)]
     for name in primitive_names:
-        row[f"{prefix}/usage/{name}"] = used.count(name)
-    row[f"{prefix}/affordance_mean"] = float(np.mean([a for e in episodes for a in e.affordances]))
+        row[f"{prefix}/usage/{name}"] = sum(called == name for called, _ in calls)
+    row[f"{prefix}/affordance_mean"] = float(np.mean([score for _, score in calls]))
+    for name in primitive_names:
+        scores = [score for called, score in calls if called == name]
+        if scores:  # a primitive not called this epoch leaves its cell empty
+            row[f"{prefix}/affordance/{name}"] = float(np.mean(scores))
     return row
 
 

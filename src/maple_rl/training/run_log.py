@@ -68,6 +68,7 @@ def progress_columns(stage_names: list[str], primitive_names: list[str]) -> list
         "expl/episodes",
         *(f"expl/usage/{name}" for name in primitive_names),
         "expl/affordance_mean",
+        *(f"expl/affordance/{name}" for name in primitive_names),
         "prior/shaping_mean",
         *TRAIN_COLUMNS,
         "replay/size",
