@@ -202,12 +202,11 @@ def summarize(episodes: list[EpisodeStats], primitive_names: list[str], prefix: 
         row[f"{prefix}/stage/{name}"] = float(np.mean([e.stage_success.get(name, False) for e in episodes]))
     calls = [(name, score) for e in episodes for name, score in zip(e.primitives, e.affordances, strict=True)]
     for name in primitive_names:
-        row[f"{prefix}/usage/{name}"] = sum(called == name for called, _ in calls)
-    row[f"{prefix}/affordance_mean"] = float(np.mean([score for _, score in calls]))
-    for name in primitive_names:
         scores = [score for called, score in calls if called == name]
-        if scores:  # a primitive not called this epoch leaves its cell empty
+        row[f"{prefix}/usage/{name}"] = len(scores)
+        if scores:  # a primitive not called this epoch leaves its affordance cell empty
             row[f"{prefix}/affordance/{name}"] = float(np.mean(scores))
+    row[f"{prefix}/affordance_mean"] = float(np.mean([score for _, score in calls]))
     return row
 
 
