@@ -1,6 +1,8 @@
 """Replay buffer: storage, wrap-around, sampling and checkpoint round trip."""
 
 import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -106,3 +108,54 @@ def test_a_large_buffer_costs_memory_only_as_it_fills():
     replay.add(obs, zeros, x, zeros, obs, zeros)
     assert 15 < _resident_mb() - before < 40
     assert replay.sample(4).obs.sum().item() == 4 * 21
+
+
+def test_a_replay_state_in_the_earlier_one_array_per_field_form_still_loads():
+    replay = ReplayBuffer(8, OBS_DIM, PARAM_DIM, seed=2)
+    for i in range(5):
+        replay.add(*transition(i))
+    state = {key: value for key, value in replay.state_dict().items() if key != "rows"}
+    state.update({name: getattr(replay, name)[: len(replay)].copy() for name in ReplayBuffer.FIELDS})
+    state["k"] = state["k"].astype(np.int64)
+    restored = ReplayBuffer(8, OBS_DIM, PARAM_DIM)
+    restored.load_state_dict(state)
+    np.testing.assert_array_equal(restored.rows, replay.rows)
+
+
+SAVE_PEAK_SCRIPT = """
+import resource, sys
+from pathlib import Path
+import numpy as np
+from maple_rl.learner import ReplayBuffer
+from maple_rl.training.checkpoint import load_checkpoint, save_checkpoint
+
+def peak_mb():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+rows = 200_000  # Stack's sizes: 63 MB of rows
+replay = ReplayBuffer(1_000_000, 34, 8, seed=0)
+rng = np.random.default_rng(0)
+replay.add(rng.normal(size=(rows, 34)), rng.integers(0, 5, rows), rng.uniform(-1, 1, (rows, 8)),
+           rng.normal(size=rows), rng.normal(size=(rows, 34)), np.zeros(rows))
+state = {"epoch": 0, "agent": {}, "rng": {}, "counters": {}, "dims": (34, 5, 8)}
+before = peak_mb()
+save_checkpoint(Path(sys.argv[1]), {**state, "replay": replay.state_dict()})
+grown = peak_mb() - before
+restored = ReplayBuffer(1_000_000, 34, 8, seed=1)
+restored.load_state_dict(load_checkpoint(sys.argv[1])["replay"])
+assert (restored.rows[:rows] == replay.rows[:rows]).all()
+assert restored.rng.integers(1 << 30) == replay.rng.integers(1 << 30)
+print(grown)
+"""
+
+
+def test_a_checkpoint_of_the_replay_is_written_without_copies_of_it(tmp_path):
+    # Pickled as numpy arrays, the rows went through copies of about nine times their size; an allocator
+    # that keeps what it frees (tcmalloc) then grew by them at every checkpoint of a long run.
+    out = subprocess.run(
+        [sys.executable, "-c", SAVE_PEAK_SCRIPT, str(tmp_path / "latest.pt")],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert float(out.stdout) < 10  # MB of peak memory to save 63 MB of rows

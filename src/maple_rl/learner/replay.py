@@ -84,18 +84,22 @@ class ReplayBuffer:
         return Batch(**fields)
 
     def state_dict(self) -> dict:
-        """The stored transitions (only the filled part), the write position and the RNG state."""
-        state = {name: getattr(self, name)[: self.size].copy() for name in self.FIELDS}
-        state["k"] = state["k"].astype(np.int64)
-        state.update(
-            capacity=self.capacity,
-            obs_dim=self.obs_dim,
-            param_dim=self.param_dim,
-            pointer=self.pointer,
-            size=self.size,
-            rng=self.rng.bit_generator.state,
-        )
-        return state
+        """The stored transitions (the filled rows), the write position and the RNG state.
+
+        The rows are a tensor view of the buffer, not a copy: torch.save writes a tensor's bytes
+        straight to the file, where numpy arrays are pickled through several copies, and an allocator
+        that keeps what it freed (tcmalloc) then grows by those copies at every checkpoint. Save the
+        state before adding to the buffer again.
+        """
+        return {
+            "rows": torch.from_numpy(self.rows[: self.size]),
+            "capacity": self.capacity,
+            "obs_dim": self.obs_dim,
+            "param_dim": self.param_dim,
+            "pointer": self.pointer,
+            "size": self.size,
+            "rng": self.rng.bit_generator.state,
+        }
 
     def load_state_dict(self, state: dict) -> None:
         """Restore a buffer saved by state_dict; its capacity and dimensions must match this one."""
@@ -106,6 +110,9 @@ class ReplayBuffer:
                 f"this buffer {(self.capacity, self.obs_dim, self.param_dim)}: create it with the same sizes"
             )
         self.size, self.pointer = int(state["size"]), int(state["pointer"])
-        for name in self.FIELDS:
-            getattr(self, name)[: self.size] = state[name]
+        if "rows" in state:
+            self.rows[: self.size] = np.asarray(state["rows"])
+        else:  # checkpoints written before the rows were saved whole: one array per field
+            for name in self.FIELDS:
+                getattr(self, name)[: self.size] = state[name]
         self.rng.bit_generator.state = state["rng"]

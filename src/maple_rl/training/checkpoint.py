@@ -54,8 +54,9 @@ def load_checkpoint(path: Path) -> dict[str, Any]:
     if not path.is_file():
         raise UserError(f"checkpoint {path} does not exist")
     try:
-        # weights_only=False: the file holds numpy RNG states and replay arrays; only load your own runs.
-        state = torch.load(path, map_location="cpu", weights_only=False)
+        # weights_only=False: the file holds numpy RNG states; only load your own runs. mmap: the tensors
+        # (the replay's rows above all) are read from the file as they are copied, not into memory first.
+        state = torch.load(path, map_location="cpu", weights_only=False, mmap=True)
     except Exception as err:  # torch raises many kinds for damaged files (pickle, zip, EOF, runtime)
         raise UserError(f"checkpoint {path} is corrupt or not a maple-rl checkpoint: {err}") from None
     if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:

@@ -79,7 +79,9 @@ def train(
         run_dir = _new_run_dir(Path(out), cfg)
         state = None
     _write_config(run_dir, cfg)
-    Trainer(cfg, run_dir, state).run()
+    trainer = Trainer(cfg, run_dir, state)
+    del state  # restored into the trainer: the checkpoint's replay rows need not stay mapped for the run
+    trainer.run()
     return run_dir
 
 
