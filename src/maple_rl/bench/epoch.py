@@ -13,8 +13,9 @@ a tenth of the evaluation); `evaluating_epoch_s` is an epoch that evaluates.
   during epoch 0's updates and its own updates overlap epoch 2's exploration.
 
 Peak RSS (resource.getrusage) of the trainer process with the preset's 1e6-transition replay, which
-numpy maps lazily, and again after every page of a 1e6 replay has been touched (the full-replay
-bound); in pipelined mode also the collector process's peak.
+numpy maps lazily, and again after every page of a 1e6 replay has been touched and the full replay
+saved in a checkpoint, as a run saves it after every epoch (the full-replay bound); in pipelined
+mode also the collector process's peak.
 """
 
 from __future__ import annotations
@@ -27,16 +28,19 @@ import tempfile
 import traceback
 from pathlib import Path
 
+import numpy as np
+
 from maple_rl.errors import UserError
 from maple_rl.learner import ReplayBuffer
 from maple_rl.learner.cpu.allocator import loaded_allocator
 from maple_rl.learner.cpu.cpuinfo import cpu_info
 from maple_rl.learner.cpu.threads import resolve_threads
-from maple_rl.training.checkpoint import load_checkpoint
+from maple_rl.training.checkpoint import load_checkpoint, save_checkpoint
 from maple_rl.training.config import apply_overrides, load_preset
 
 WARMUP_STEPS = 2_000  # fills the replay; the preset's 30,000 would only change how long that takes
 FULL_REPLAY = 1_000_000
+FILL_CHUNK = 10_000  # transitions per add while filling it
 
 
 def run_epoch_bench(args: argparse.Namespace) -> dict:
@@ -94,8 +98,12 @@ def measure_epoch(settings: dict, scale: float, pipelined: bool) -> dict:
         result["collector_peak_rss_mb"] = _peak_rss_mb(resource.RUSAGE_CHILDREN)
     else:
         full = ReplayBuffer(FULL_REPLAY, obs_dim, param_dim)
-        for name in ReplayBuffer.FIELDS:
-            getattr(full, name).fill(0)  # writing maps every page
+        obs, x = np.zeros((FILL_CHUNK, obs_dim)), np.zeros((FILL_CHUNK, param_dim))
+        scalars = np.zeros(FILL_CHUNK)
+        for _ in range(FULL_REPLAY // FILL_CHUNK):  # writing maps every page
+            full.add(obs, scalars, x, scalars, obs, scalars)
+        with tempfile.TemporaryDirectory() as out:  # saved as a run saves its replay after every epoch
+            save_checkpoint(Path(out) / "latest.pt", {"replay": full.state_dict()})
         result["peak_rss_full_1e6_replay_mb"] = _peak_rss_mb()
     result.update(updates=cfg.updates_per_epoch, replay_size=int(row["replay/size"]), scale=scale)
     return result
