@@ -55,3 +55,16 @@ def test_policy_video_example_plays_a_trained_run(tmp_path, smoke_lift_run):
     assert example("record_policy_video.py")(argv)["episodes"] == 1
     frames = imageio.mimread(video)
     assert len(frames) > 2 and frames[0].shape == (64, 64, 3)  # the reset frame, then a frame per step
+
+
+def test_first_primitive_aim_measures_the_target_the_affordance_score_judges(smoke_lift_run):
+    argv = [str(smoke_lift_run), "--primitive", "grasp", "--episodes", "4", "--seed", "1000"]
+    result = example("first_primitive_aim.py")(argv)
+    assert result["episodes"] == 4 and len(result["offsets"]) == 4
+    assert set(result["stages"]) == {"grasp", "lift"}
+    # Lift scores a grasp 1 exactly when its target lies within 3 cm of the cube on every axis.
+    for offset, score in zip(result["offsets"], result["affordance"], strict=True):
+        assert (score == 1.0) == all(abs(value) <= 0.03 for value in offset), (offset, score)
+    # Lift affords push nowhere: no keypoint to measure against, and a score of 0.
+    push = example("first_primitive_aim.py")([*argv[:1], "--primitive", "push", "--episodes", "2"])
+    assert push["offsets"] == [] and push["affordance"] == [0.0, 0.0]
