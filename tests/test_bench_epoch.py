@@ -21,6 +21,7 @@ def test_epoch_measurement_times_the_three_phases_of_a_real_epoch():
     # The scaled budgets (20 warm-up, 30 exploration steps) are raised to one whole 150-step episode each.
     assert result["updates"] == 10 and 0 < result["replay_size"] <= 300
     assert result["peak_rss_full_1e6_replay_mb"] >= result["peak_rss_mb"] > 100
+    assert result["full_1e6_replay_save_s"] > 0  # what a run with a full replay adds to each epoch
     assert result["threads"] == min(2, len(os.sched_getaffinity(0)))  # the training default, "auto"
     assert result["allocator"] in ("system", "tcmalloc")
 

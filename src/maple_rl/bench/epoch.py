@@ -14,8 +14,9 @@ a tenth of the evaluation); `evaluating_epoch_s` is an epoch that evaluates.
 
 Peak RSS (resource.getrusage) of the trainer process with the preset's 1e6-transition replay, which
 numpy maps lazily, and again after every page of a 1e6 replay has been touched and the full replay
-saved in a checkpoint, as a run saves it after every epoch (the full-replay bound); in pipelined
-mode also the collector process's peak.
+saved in a checkpoint, as a run saves it after every epoch (the full-replay bound), with the time
+that save took (`full_1e6_replay_save_s`: what each epoch of a run whose replay is full adds to
+`epoch_s`, which leaves checkpoints out); in pipelined mode also the collector process's peak.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import csv
 import multiprocessing
 import resource
 import tempfile
+import time
 import traceback
 from pathlib import Path
 
@@ -103,7 +105,9 @@ def measure_epoch(settings: dict, scale: float, pipelined: bool) -> dict:
         for _ in range(FULL_REPLAY // FILL_CHUNK):  # writing maps every page
             full.add(obs, scalars, x, scalars, obs, scalars)
         with tempfile.TemporaryDirectory() as out:  # saved as a run saves its replay after every epoch
+            start = time.perf_counter()
             save_checkpoint(Path(out) / "latest.pt", {"replay": full.state_dict()})
+            result["full_1e6_replay_save_s"] = round(time.perf_counter() - start, 3)
         result["peak_rss_full_1e6_replay_mb"] = _peak_rss_mb()
     result.update(updates=cfg.updates_per_epoch, replay_size=int(row["replay/size"]), scale=scale)
     return result
