@@ -250,7 +250,18 @@ def test_hidden_size_report_tables_curves_and_charts(tmp_path):
     assert last[3] == "grasp, reach, release"
     assert last[4] == "0.25 ± 0.00"  # one of four episodes has one extra (atomic) step
 
-    assert len(report.figures) == 1 + 6
+    # Temperatures and entropies: every epoch, not only the evaluated ones (make_run logs 0.5).
+    training = report.training["stack"]
+    assert list(training) == [
+        "task temperature alpha_task (log scale)",
+        "task-policy entropy",
+        "parameter temperature alpha_param (log scale)",
+        "parameter-policy entropy",
+    ]
+    alpha = training["task temperature alpha_task (log scale)"][1]
+    assert alpha.epochs.tolist() == list(range(30)) and alpha.mean == pytest.approx([0.5] * 30)
+
+    assert len(report.figures) == 2 + 6
     assert all(is_png(path) for path in report.figures)
     markdown = report.path.read_text()
     assert "| stack | 20.0 ± 8.2 | 90.0 ± 8.2 |" in markdown

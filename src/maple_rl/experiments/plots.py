@@ -59,9 +59,13 @@ def learning_curve(group: RunGroup, column: str, label: str, scale: float = 1.0)
 def plot_learning_curves(
     curves: dict[str, list[LearningCurve]], title: str, path: Path
 ) -> dict[str, list[LearningCurve]]:
-    """One panel per metric (e.g. return, success), one line per group with std shading; saves a PNG."""
-    fig, axes = plt.subplots(1, len(curves), figsize=(6 * len(curves), 4), squeeze=False)
-    for ax, (metric, metric_curves) in zip(axes[0], curves.items(), strict=True):
+    """One panel per metric (e.g. return, success), one line per group with std shading; saves a PNG.
+
+    Panels go two to a row; a metric named "... (log scale)" gets a logarithmic axis.
+    """
+    rows = (len(curves) + 1) // 2
+    fig, axes = plt.subplots(rows, min(len(curves), 2), figsize=(12, 4 * rows), squeeze=False)
+    for ax, (metric, metric_curves) in zip(axes.flat, curves.items(), strict=False):
         for curve in metric_curves:
             (line,) = ax.plot(curve.epochs, curve.mean, label=curve.label)
             ax.fill_between(
@@ -75,7 +79,11 @@ def plot_learning_curves(
         ax.set_ylabel(metric)
         if "%" in metric:  # rates keep their full scale, so a flat 0 % reads as 0 %, not as noise
             ax.set_ylim(-3, 103)
+        if metric.endswith("(log scale)"):  # temperatures move by orders of magnitude
+            ax.set_yscale("log")
         ax.grid(alpha=0.3)
+    for ax in axes.flat[len(curves) :]:  # an odd number of panels leaves one empty
+        ax.set_visible(False)
     axes[0][0].legend(fontsize="small")
     fig.suptitle(title)
     fig.tight_layout()

@@ -39,6 +39,14 @@ from maple_rl.experiments.tables import (
 
 SUCCESS_METRIC = "eval success (%)"
 RETURN_METRIC = "eval return"
+# The training figure's panels: what the temperatures do to the two policies' entropies (MAPLE's
+# high-entropy phase, docs/original_code.md#entropy-targets-and-their-schedule), every epoch.
+TRAINING_METRICS = {
+    "task temperature alpha_task (log scale)": "train/alpha_task",
+    "task-policy entropy": "train/entropy_task",
+    "parameter temperature alpha_param (log scale)": "train/alpha_param",
+    "parameter-policy entropy": "train/entropy_param",
+}
 
 
 @dataclass
@@ -52,6 +60,7 @@ class Report:
     curves: dict[str, dict[str, list[LearningCurve]]]  # task -> metric -> one curve per group
     charts: list[SequenceChart]
     figures: list[Path] = field(default_factory=list)
+    training: dict[str, dict[str, list[LearningCurve]]] = field(default_factory=dict)  # as `curves`
 
 
 def select_epochs(available: Sequence[int], requested: Sequence[int] | None) -> list[int]:
@@ -192,6 +201,17 @@ def build_report(
         path = out / f"curves_{_slug(task)}.png"
         report.curves[task] = plot_learning_curves(curves, f"{task}: evaluation over training", path)
         report.figures.append(path)
+        training = {
+            metric: [learning_curve(g, column, g.label(exclude=[TASK_FIELD])) for g in task_groups]
+            for metric, column in TRAINING_METRICS.items()
+            if any(column in run.progress for g in task_groups for run in g.runs)
+        }
+        if training:
+            path = out / f"training_{_slug(task)}.png"
+            report.training[task] = plot_learning_curves(
+                training, f"{task}: temperatures and entropies", path
+            )
+            report.figures.append(path)
 
     all_names = [name for group in groups for name in _primitive_names(group)]
     colors = primitive_colors(all_names)
@@ -240,6 +260,15 @@ def _markdown(report: Report, sources: list[str]) -> str:
     lines += ["## Learning curves", ""]
     for task in report.curves:
         lines += [f"![{task} learning curves](curves_{_slug(task)}.png)", ""]
+    if report.training:
+        lines += [
+            "## Temperatures and entropies",
+            "",
+            "Each epoch's mean over its updates; lines are the mean over seeds, shading ± their std.",
+            "",
+        ]
+        for task in report.training:
+            lines += [f"![{task} temperatures and entropies](training_{_slug(task)}.png)", ""]
     if report.charts:
         lines += [
             "## Primitive sequences of evaluation episodes",
