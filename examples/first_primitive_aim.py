@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 import maple_rl
-from maple_rl.training.collector import build_prior
+from maple_rl.training.collector import Collector, build_prior
 from maple_rl.training.setup import build_env, read_run_config
 
 
@@ -38,13 +38,14 @@ def main(argv: list[str] | None = None) -> dict:
     if args.primitive not in names:
         parser.error(f"--primitive must be one of {', '.join(names)}")
     k = names.index(args.primitive)
-    prior = build_prior(cfg.prior, names)
-    prior_input = prior.vector(0) if prior is not None and cfg.prior.as_input else np.zeros(0)
+    collector = Collector(
+        env, agent, np.random.default_rng(args.seed), build_prior(cfg.prior, names), cfg.prior
+    )
 
     offsets, scores, stages = [], [], []
     for seed in range(args.seed, args.seed + args.episodes):
         obs, _ = env.reset(seed=seed)
-        agent_obs = torch.as_tensor(np.concatenate([obs, prior_input]), dtype=torch.float32)[None]
+        agent_obs = torch.as_tensor(collector.agent_obs(obs, 0))[None]
         with torch.no_grad():
             mean = agent.param_policy.act_outputs(agent_obs, member=k)[0, : agent.param_dim]
         keypoints = env.task.keypoints(env.sim_env).get(args.primitive)

@@ -150,13 +150,13 @@ class Collector:
         obs, _ = self.env.reset(seed=int(self.rng.integers(2**31)))
         stats = EpisodeStats()
         t = 0
-        agent_obs = self._agent_obs(obs, t)
+        agent_obs = self.agent_obs(obs, t)
         while True:
             k, x, probs = self.agent.act(agent_obs, deterministic=deterministic)
             next_obs, reward, terminated, truncated, info = self.env.step((k, x))
             shaping = self._shaping(k, probs, t) if self.prior_shaping else 0.0
             t += 1
-            next_agent_obs = self._agent_obs(next_obs, t)
+            next_agent_obs = self.agent_obs(next_obs, t)
             if not info["cut"]:
                 if replay is not None:
                     replay.add(agent_obs, k, x, float(reward) + shaping, next_agent_obs, float(terminated))
@@ -171,7 +171,9 @@ class Collector:
     def _shaping(self, k: int, probs: np.ndarray, t: int) -> float:
         return self.prior.shaping(self.prior.one_hot(k) if self.shaping_on_action else probs, t)
 
-    def _agent_obs(self, obs: np.ndarray, t: int) -> np.ndarray:
+    def agent_obs(self, obs: np.ndarray, t: int) -> np.ndarray:
+        """What the agent sees at primitive step t: the env's observation, plus the prior's o_p(t) when
+        the prior is a policy input."""
         obs = np.asarray(obs, dtype=np.float32)
         return np.concatenate([obs, self.prior.vector(t)]) if self.prior_as_input else obs
 
