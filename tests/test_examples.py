@@ -5,6 +5,8 @@ from pathlib import Path
 
 import imageio.v2 as imageio
 
+import maple_rl
+
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 
@@ -57,14 +59,37 @@ def test_policy_video_example_plays_a_trained_run(tmp_path, smoke_lift_run):
     assert len(frames) > 2 and frames[0].shape == (64, 64, 3)  # the reset frame, then a frame per step
 
 
-def test_first_primitive_aim_measures_the_target_the_affordance_score_judges(smoke_lift_run):
-    argv = [str(smoke_lift_run), "--primitive", "grasp", "--episodes", "4", "--seed", "1000"]
-    result = example("first_primitive_aim.py")(argv)
+def test_primitive_aim_first_measures_the_target_the_affordance_score_judges(smoke_lift_run):
+    argv = [str(smoke_lift_run), "--primitive", "grasp", "--first", "--episodes", "4", "--seed", "1000"]
+    result = example("primitive_aim.py")(argv)
     assert result["episodes"] == 4 and len(result["offsets"]) == 4
     assert set(result["stages"]) == {"grasp", "lift"}
     # Lift scores a grasp 1 exactly when its target lies within 3 cm of the cube on every axis.
     for offset, score in zip(result["offsets"], result["affordance"], strict=True):
         assert (score == 1.0) == all(abs(value) <= 0.03 for value in offset), (offset, score)
     # Lift affords push nowhere: no keypoint to measure against, and a score of 0.
-    push = example("first_primitive_aim.py")([*argv[:1], "--primitive", "push", "--episodes", "2"])
+    push = example("primitive_aim.py")([*argv[:1], "--primitive", "push", "--first", "--episodes", "2"])
     assert push["offsets"] == [] and push["affordance"] == [0.0, 0.0]
+
+
+def test_primitive_aim_measures_each_choice_in_the_episodes_maple_rl_eval_plays(smoke_lift_run):
+    evaluation = maple_rl.evaluate_run(smoke_lift_run, episodes=3, seed=1000)["episodes"]
+    thresholds = {"grasp": 0.03, "reach": 0.06, "push": None}  # Lift's per-axis ones; push: nowhere
+    measured = 0
+    for primitive, threshold in thresholds.items():
+        argv = [str(smoke_lift_run), "--primitive", primitive, "--episodes", "3", "--seed", "1000"]
+        result = example("primitive_aim.py")(argv)
+        assert result["sequences"] == [episode["primitives"] for episode in evaluation]
+        # Every choice of the primitive is scored; where Lift has a keypoint for it, its target is
+        # measured, tagged with its episode's outcome and scored 1 exactly within the threshold.
+        outcomes = [e["success"] for e in evaluation for name in e["primitives"] if name == primitive]
+        assert len(result["affordance"]) == len(outcomes)
+        measured += len(outcomes)
+        if threshold is None:
+            assert result["offsets"] == [] and set(result["affordance"]) <= {0.0}
+            continue
+        assert result["solved"] == outcomes and len(result["offsets"]) == len(outcomes)
+        assert sum(result["first_in_episode"]) == sum(primitive in e["primitives"] for e in evaluation)
+        for offset, score in zip(result["offsets"], result["affordance"], strict=True):
+            assert (score == 1.0) == all(abs(value) <= threshold for value in offset), (offset, score)
+    assert measured > 0  # the untrained policy chose at least one of them
