@@ -241,7 +241,7 @@ def test_hidden_size_report_tables_curves_and_charts(tmp_path):
     assert report.charts[2].success == [True] * 4
 
     # Sequence quality: f_comp and the edit distance to the parsed reference (grasp, reach, release).
-    quality = report.tables[-1]
+    quality = next(table for table in report.tables if table.title.startswith("Sequence quality"))
     last = [row for row in quality.rows if row[:2] == ["sac.hidden_size=256", "20"]][0]
     expected = compositionality_score(
         [["grasp", "reach", "release"]] * 3 + [["grasp", "atomic", "reach", "release"]]
@@ -357,3 +357,24 @@ def test_memory_table_gives_each_runs_rss_at_epoch_10_at_its_last_epoch_and_its_
     table = next(table for table in report.tables if table.title.startswith("Resident memory"))
     assert table.rows == [["lift", "0", "1,010", "1,029 (epoch 29)", "1,400", "-"]]
     assert "| lift | 0 | 1,010 | 1,029 (epoch 29) | 1,400 | - |" in report.path.read_text()
+
+
+def test_every_evaluation_is_tabled_with_its_stages_mean_over_the_seeds_evaluated_then(tmp_path):
+    stages = {"grasp": [0.5, 1.0, 1.0], "lift": [0.0, 0.5, 1.0]}
+    make_run(tmp_path, "lift", 0, success=[0.0, 0.5, 1.0], stages=stages)
+    make_run(tmp_path, "lift", 1, success=[0.0, 0.3], stages={"grasp": [0.2, 0.6], "lift": [0.0, 0.3]})
+    make_run(tmp_path, "lift", 0, success=[0.1], hidden_size=64)  # a run without stage columns
+    report = build_report([tmp_path], tmp_path / "out")
+    table = next(table for table in report.tables if "every evaluation" in table.title)
+    assert table.headers == [
+        "epoch",
+        "sac.hidden_size=64: success",
+        "sac.hidden_size=256: success (grasp / lift)",
+    ]
+    # Epoch 20 was evaluated by seed 0 alone; the 64-wide run only at epoch 0.
+    assert table.rows == [
+        ["0", "10", "0 (35 / 0)"],
+        ["10", "-", "40 (80 / 40)"],
+        ["20", "-", "100 (100 / 100)"],
+    ]
+    assert "| 10 | - | 40 (80 / 40) |" in report.path.read_text()

@@ -31,6 +31,7 @@ from maple_rl.experiments.tables import (
     Table,
     clutter_table,
     detail_table,
+    evaluation_history_tables,
     memory_table,
     sample_efficiency_table,
     staged_table,
@@ -228,6 +229,7 @@ def build_report(
     quality = quality_table(groups, epochs, reference)
     if quality is not None:
         report.tables.append(quality)
+    report.tables += evaluation_history_tables(groups)
     report.path.write_text(_markdown(report, source_names(paths)))
     return report
 

@@ -155,6 +155,59 @@ def staged_table(groups: Sequence[RunGroup], window: int = 1) -> Table | None:
     return table
 
 
+def evaluation_history_tables(groups: Sequence[RunGroup]) -> list[Table]:
+    """One table per task: every evaluated epoch's success and staged success (%), mean over the
+    seeds evaluated at that epoch, one column per configuration."""
+    tables = []
+    for task in dict.fromkeys(group.task for group in groups):
+        task_groups = [group for group in groups if group.task == task]
+        stages = {
+            id(g): list(dict.fromkeys(stage for run in g.runs for stage in run.stage_names()))
+            for g in task_groups
+        }
+        series = {id(g): [_evaluations(run, stages[id(g)]) for run in g.runs] for g in task_groups}
+        epochs = sorted({epoch for g in task_groups for per_run in series[id(g)] for epoch in per_run})
+        if not epochs:
+            continue
+        headers = ["epoch"]
+        for group in task_groups:
+            detail = f" ({' / '.join(stages[id(group)])})" if stages[id(group)] else ""
+            headers.append(f"{group.label(exclude=[TASK_FIELD])}: success{detail}")
+        table = Table(
+            f"{task}: every evaluation, success (%) and (staged success, %), mean over seeds", headers
+        )
+        for epoch in epochs:
+            cells = []
+            for group in task_groups:
+                values = [per_run[epoch] for per_run in series[id(group)] if epoch in per_run]
+                if not values:
+                    cells.append("-")
+                    continue
+                success, *staged = (_percent(column) for column in np.array(values).T)
+                cells.append(f"{success} ({' / '.join(staged)})" if staged else success)
+            table.rows.append([str(epoch), *cells])
+        tables.append(table)
+    return tables
+
+
+def _evaluations(run: RunData, stages: list[str]) -> dict[int, list[float]]:
+    """Epoch -> [success, each stage's success (NaN where the run has no such column)], fractions."""
+    epochs, success = run.eval_series(EVAL_SUCCESS)
+    missing = np.full(len(run.progress["epoch"]), np.nan)
+    columns = [run.progress.get(STAGE_PREFIX + stage, missing) for stage in stages]
+    rows = {int(epoch): row for row, epoch in enumerate(run.progress["epoch"].astype(int))}
+    return {
+        int(epoch): [value, *(column[rows[int(epoch)]] for column in columns)]
+        for epoch, value in zip(epochs, success, strict=True)
+    }
+
+
+def _percent(fractions: np.ndarray) -> str:
+    """The mean of the finite fractions in %, rounded; "-" when none is finite."""
+    finite = fractions[np.isfinite(fractions)]
+    return f"{100.0 * finite.mean():.0f}" if finite.size else "-"
+
+
 def clutter_summaries(group: RunGroup) -> dict[str, Summary]:
     """Per clutter level: the success rates (%) of every evaluation run of every seed, pooled."""
     levels = sorted(
