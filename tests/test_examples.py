@@ -93,3 +93,9 @@ def test_primitive_aim_measures_each_choice_in_the_episodes_maple_rl_eval_plays(
         for offset, score in zip(result["offsets"], result["affordance"], strict=True):
             assert (score == 1.0) == all(abs(value) <= threshold for value in offset), (offset, score)
     assert measured > 0  # the untrained policy chose at least one of them
+
+
+def test_grasp_height_holds_the_cube_at_its_centre_and_misses_it_above_its_top():
+    # Lift's cube has a 2 cm half-size: 3 cm above its centre the finger pads close above its top face.
+    held = example("grasp_height.py")(["--task", "lift", "--heights", "0,3", "--episodes", "2"])
+    assert held == {0.0: 1.0, 3.0: 0.0}
