@@ -34,37 +34,48 @@ def nearest_offset(target: np.ndarray | None, keypoints: list | None) -> np.ndar
     return min((target - np.asarray(point) for point in keypoints), key=np.linalg.norm)
 
 
-def policy_episodes(env, collector: Collector, k: int, primitive: str, episodes: int, seed: int) -> dict:
-    """Play the deterministic policy as `maple-rl eval` does; measure every choice of primitive k."""
-    rng = np.random.default_rng(seed)  # the episode seeds `maple-rl eval --seed` draws
-    offsets, scores, solved, firsts, sequences = [], [], [], [], []
-    for _ in range(episodes):
-        obs, _ = env.reset(seed=int(rng.integers(2**31)))
-        measured, sequence, success, t, done = 0, [], False, 0, False
-        while not done:
-            choice, x, _ = collector.agent.act(collector.agent_obs(obs, t), deterministic=True)
-            keypoints = env.task.keypoints(env.sim_env).get(primitive)  # before the objects move
-            obs, _, terminated, truncated, info = env.step((choice, x))
-            t, done = t + 1, terminated or truncated
-            if info["cut"]:  # cut off by the horizon: not part of the episode, as in evaluation
-                continue
-            sequence.append(info["primitive"])
-            success = success or bool(info["success"])
-            if choice == k:
-                scores.append(info["affordance"])
-                offset = nearest_offset(env.primitives[k].affordance_point(), keypoints)
-                if offset is not None:
-                    offsets.append(offset)
-                    firsts.append(measured == 0)
-                    measured += 1
-        solved.extend([success] * measured)
-        sequences.append(sequence)
+class ChoiceRecorder:
+    """The env, recording each step that runs primitive k: its target's offset and affordance score."""
+
+    def __init__(self, env, k: int, primitive: str) -> None:
+        self.env, self.k, self.primitive = env, k, primitive
+        self.episodes: list[list[tuple[np.ndarray | None, float]]] = []
+
+    def __getattr__(self, name: str):
+        return getattr(self.env, name)
+
+    def reset(self, **kwargs):
+        """Reset the env; a new episode's records begin."""
+        self.episodes.append([])
+        return self.env.reset(**kwargs)
+
+    def step(self, action):
+        """Step the env; record the step if it ran primitive k and the episode counts it."""
+        keypoints = self.env.task.keypoints(self.env.sim_env).get(self.primitive)  # before objects move
+        result = self.env.step(action)
+        info = result[-1]
+        if action[0] == self.k and not info["cut"]:  # a cut step is not part of the episode
+            target = self.env.primitives[self.k].affordance_point()
+            self.episodes[-1].append((nearest_offset(target, keypoints), info["affordance"]))
+        return result
+
+
+def policy_episodes(collector: Collector, recorder: ChoiceRecorder, episodes: int) -> dict:
+    """The episodes `maple-rl eval --seed` plays (a collector on the recorded env, seeded alike)."""
+    stats = collector.collect_episodes(episodes, deterministic=True)
+    offsets, scores, solved, firsts = [], [], [], []
+    for episode, records in zip(stats, recorder.episodes, strict=True):
+        measured = [offset for offset, _ in records if offset is not None]
+        scores += [score for _, score in records]
+        offsets += measured
+        solved += [episode.success] * len(measured)
+        firsts += [i == 0 for i in range(len(measured))]
     return {
         "offsets": offsets,
         "affordance": scores,
         "solved": solved,
         "first_in_episode": firsts,
-        "sequences": sequences,
+        "sequences": [episode.primitives for episode in stats],
     }
 
 
@@ -115,11 +126,13 @@ def main(argv: list[str] | None = None) -> dict:
     if args.primitive not in names:
         parser.error(f"--primitive must be one of {', '.join(names)}")
     k = names.index(args.primitive)
-    collector = Collector(
-        env, agent, np.random.default_rng(args.seed), build_prior(cfg.prior, names), cfg.prior
-    )
-    measure = first_primitive if args.first else policy_episodes
-    result = measure(env, collector, k, args.primitive, args.episodes, args.seed)
+    recorder = ChoiceRecorder(env, k, args.primitive)
+    rng = np.random.default_rng(args.seed)  # as `maple-rl eval --seed` seeds its episodes
+    collector = Collector(recorder, agent, rng, build_prior(cfg.prior, names), cfg.prior)
+    if args.first:
+        result = first_primitive(env, collector, k, args.primitive, args.episodes, args.seed)
+    else:
+        result = policy_episodes(collector, recorder, args.episodes)
 
     opening = f"{args.primitive} first" if args.first else f"the policy's choices of {args.primitive}"
     print(f"{args.run_dir} (epoch {agent.epoch}): {opening}, {args.episodes} episodes from seed {args.seed}")
