@@ -35,7 +35,10 @@ TOY_CONFIG = {
 
 def test_hybrid_sac_solves_toy_point_within_two_cpu_minutes_and_stops_there(tmp_path):
     start = time.process_time()  # CPU time: the budget is two CPU minutes, whatever the load
-    cfg = apply_overrides(load_preset("smoke"), {**TOY_CONFIG, "stop_success": "0.9", "stop_evals": "2"})
+    # The budget is the CPU time; epochs only cap it (seed 0 stops by epoch 28 on an AVX2 CPU, at 30 on an
+    # AVX-512 one, whose fp32 kernels round differently).
+    stopping = {"epochs": "49", "stop_success": "0.9", "stop_evals": "2"}
+    cfg = apply_overrides(load_preset("smoke"), {**TOY_CONFIG, **stopping})
     run_dir = train(cfg, out=tmp_path)
     elapsed = time.process_time() - start
     evaluations = _evaluations(run_dir)
