@@ -54,12 +54,14 @@ def make_run(
     episodes: dict[int, list[list[str]]] | None = None,
     clutter: dict[str, list[float]] | None = None,
     memory: list[float] | None = None,
+    platform: dict[str, object] | None = None,
 ) -> Path:
     """Fabricate a run directory: config.json, progress.csv, eval/epoch_*.json, evaluations/clutter_*.json.
 
     `success[i]` and `returns[i]` are the evaluation at epoch i * eval_every; epochs in between have
     empty eval cells, as the trainer writes them. `memory[e]`: the trainer's RSS after epoch e (a
     synchronous run: no collector), else no `mem/*` columns, as in runs of older versions.
+    `platform`: the config's record of where the run ran (none, as in runs of older versions).
     """
     run = (
         root / f"{task}__sac.hidden_size={hidden_size}__env.reward_multipliers={reward_multipliers}__s{seed}"
@@ -74,6 +76,8 @@ def make_run(
         "epochs": len(success) * eval_every,
         "maple_rl_version": "0.1.0",
     }
+    if platform is not None:
+        config["platform"] = platform
     (run / "config.json").write_text(json.dumps(config))
     stages = stages or {}
     returns = returns if returns is not None else [10.0 * s for s in success]
@@ -330,6 +334,20 @@ def test_until_compares_runs_of_different_lengths_at_a_common_epoch(tmp_path):
     assert [chart.epoch for chart in report.charts] == [0]  # the epoch-20 episodes are past the cut
     with pytest.raises(ValueError, match="--until"):
         build_report([tmp_path], tmp_path / "bad", until=-1)
+
+
+def test_seeds_run_on_different_cpus_are_one_configuration_and_the_report_says_where(tmp_path):
+    amd = {"cpu_model": "AMD EPYC", "cpu_isa": "avx2", "cpu_bf16": False, "torch_threads": 1}
+    make_run(tmp_path, "lift", 0, success=[0.0, 0.5], platform=amd)
+    zen5 = {**amd, "cpu_isa": "avx512_bf16", "cpu_bf16": True}
+    make_run(tmp_path, "lift", 1, success=[0.0, 0.7], platform=zen5)
+    make_run(tmp_path, "lift", 2, success=[0.0, 0.9])  # an older run: no platform recorded
+    report = build_report([tmp_path], tmp_path / "report")
+    assert report.swept_fields == [] and len(report.groups) == 1
+    assert report.tables[0].rows[0] == ["lift", "70.0 ± 16.3"]
+    where = "AMD EPYC (avx2): s0; AMD EPYC (avx512_bf16): s1; not recorded: s2"
+    assert report.groups[0].platforms() == where
+    assert f"- lift: {where}" in report.path.read_text()
 
 
 def test_epochs_to_success_counts_seeds_that_never_get_there_as_censored(tmp_path):

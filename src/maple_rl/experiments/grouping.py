@@ -12,6 +12,9 @@ TASK_FIELD = "env.task"
 # Fields that differ between seeds of one configuration without making it another configuration:
 # the seed, and what a resumed run may change (run length and bookkeeping, not the algorithm).
 IGNORED_FIELDS = ("seed", "maple_rl_version", *RESUMABLE_CHANGES)
+# Where a run ran (`platform.cpu_model`, `platform.cpu_isa`, ...): seeds of one configuration on two
+# CPUs stay one group; the report names the platforms of each group instead (`platforms`).
+PLATFORM_PREFIX = "platform."
 
 
 @dataclass
@@ -33,6 +36,15 @@ class RunGroup:
         ]
         return ", ".join(parts) if parts else self.task
 
+    def platforms(self) -> str:
+        """Where the seeds ran, e.g. `AMD EPYC (avx2): s0; AMD EPYC (avx512_bf16): s1`."""
+        seeds: dict[str, list[str]] = {}
+        for run in self.runs:
+            cpu = run.config.get(f"{PLATFORM_PREFIX}cpu_model")
+            where = f"{cpu} ({run.config.get(f'{PLATFORM_PREFIX}cpu_isa')})" if cpu else "not recorded"
+            seeds.setdefault(where, []).append(f"s{run.seed}")
+        return "; ".join(f"{where}: {', '.join(names)}" for where, names in seeds.items())
+
 
 def format_value(value: object) -> str:
     """A config value as written in labels and tables."""
@@ -49,7 +61,9 @@ def swept_fields(runs: Sequence[RunData]) -> list[str]:
     return [
         name
         for name in names
-        if name not in IGNORED_FIELDS and len({_hashable(run.config.get(name)) for run in runs}) > 1
+        if name not in IGNORED_FIELDS
+        and not name.startswith(PLATFORM_PREFIX)
+        and len({_hashable(run.config.get(name)) for run in runs}) > 1
     ]
 
 

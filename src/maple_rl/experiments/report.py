@@ -256,6 +256,11 @@ def _markdown(report: Report, sources: list[str]) -> str:
         f"Runs: {sum(len(g.runs) for g in report.groups)} in {len(report.groups)} configurations; "
         f"swept fields: {swept}. Final values are the last evaluation of each seed; ± is the std over seeds.",
         "",
+        "Where the seeds ran (CPU and its fastest instruction set; `sac.precision` auto trains in bf16 where",
+        "that is amx_bf16 or avx512_bf16, in fp32 elsewhere):",
+        "",
+        *[f"- {group.label()}: {group.platforms()}" for group in report.groups],
+        "",
     ]
     for table in report.tables:
         lines += [table.to_markdown(), ""]
