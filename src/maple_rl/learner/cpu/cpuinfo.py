@@ -6,7 +6,8 @@ import functools
 import os
 import platform
 
-# CPU flags of bf16 matrix units (AMX on Sapphire Rapids and later, AVX512-BF16 on Cooper Lake and later).
+# CPU flags of bf16 matrix units (AMX on Sapphire Rapids and later, AVX512-BF16 on Cooper Lake and AMD Zen 4
+# and later).
 BF16_CPU_FLAGS = ("amx_bf16", "avx512_bf16")
 # The instruction sets reported with every measurement, fastest first (the first one the CPU has).
 ISA_FLAGS = ("amx_bf16", "avx512_bf16", "avx512f", "avx2")
