@@ -52,6 +52,8 @@ def run_epoch_bench(args: argparse.Namespace) -> dict:
         raise UserError(f"--scale must be in (0, 1], got {scale}")
     settings = {"task": args.task, "device": args.device, "precision": args.precision, "seed": args.seed}
     sync = _in_fresh_process(settings, scale, False)
+    # The sync run filled the kernel cache (training.kernel_cache) if it was cold, so the pipelined
+    # run starts no kernel child: RUSAGE_CHILDREN then holds its collector alone.
     pipelined = _in_fresh_process(settings, scale, True)
     speedup = round(sync["epoch_s"] / pipelined["epoch_s"], 3)
     return {**sync, "pipelined": pipelined, "speedup": speedup, **cpu_info()}

@@ -38,6 +38,7 @@ from maple_rl.training.checkpoint import find_checkpoint, load_checkpoint, save_
 from maple_rl.training.collector import Collector, agent_obs_dim, build_prior, shaping_mean, summarize
 from maple_rl.training.config import TrainConfig, load_preset
 from maple_rl.training.interrupts import deferred_interrupts
+from maple_rl.training.kernel_cache import fill_kernel_cache
 from maple_rl.training.pipelined_collector import PipelinedExploration
 from maple_rl.training.run_log import TRAIN_COLUMNS, RunLog, resident_mb
 from maple_rl.training.setup import build_agent, build_env, read_run_config, resolve_device
@@ -75,6 +76,7 @@ def train(
             "preset thesis_prior needs prior knowledge: give --prior, --prior-file or --prior-gestures"
         )
     use_bf16(cfg.sac.precision, torch.device(resolve_device(cfg.device)))  # bf16 without the hardware
+    fill_kernel_cache(cfg)  # first run of a configuration: compile its kernels in a child process
     if resume is None:
         run_dir = _new_run_dir(Path(out), cfg)
         state = None
