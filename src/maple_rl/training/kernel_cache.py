@@ -4,8 +4,8 @@ A process that compiles the numba kernels itself (the fast path's control loop, 
 transform utilities, the learner's ReLU and policy-objective passes) keeps LLVM's compile memory
 for the rest of its life: about 140 MB on a Stack run (docs/performance.md#memory). So the first
 run after an install, or after a change of the sources, first runs one tiny epoch of its own
-configuration in a child process, which compiles every kernel that configuration uses into the
-cache; a stamp in the cache folder marks the configuration as done.
+configuration in a child process, which compiles the kernels into the cache; a stamp in the cache
+folder marks the device and arithmetic as done.
 """
 
 from __future__ import annotations
@@ -51,14 +51,17 @@ def tiny_config(cfg: TrainConfig) -> TrainConfig:
 
 
 def stamp_path(cfg: TrainConfig) -> Path:
-    """The stamp of cfg's kernels: the versions, the sources' sizes and times, the task and the arithmetic."""
+    """The stamp of cfg's kernels: the versions, the sources' sizes and times, the device and the arithmetic.
+
+    Not the task: every task runs the same kernels (a task's own use of robosuite's utilities, if
+    any is left, compiles in the run).
+    """
     package = Path(__file__).resolve().parents[1]  # the maple_rl package
     sources = sorted(package.rglob("*.py"))
     parts = [
         sys.version,
         *(f"{name} {metadata.version(name)}" for name in ("numba", "robosuite", "torch")),
         *(f"{path.relative_to(package)} {path.stat().st_size} {path.stat().st_mtime_ns}" for path in sources),
-        cfg.env.task,
         device := resolve_device(cfg.device),
         "bf16" if use_bf16(cfg.sac.precision, torch.device(device)) else "fp32",
     ]
