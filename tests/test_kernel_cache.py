@@ -10,12 +10,14 @@ from maple_rl.training.kernel_cache import CHILD_FLAG, stamp_path
 
 def test_first_run_fills_the_kernel_cache_in_a_child_and_compiles_nothing_itself(tmp_path, monkeypatch):
     env = {**os.environ, "MAPLE_RL_CACHE": str(tmp_path / "cache"), "OMP_NUM_THREADS": "1"}
-    env.pop(CHILD_FLAG, None)
+    for inherited in (CHILD_FLAG, "NUMBA_CACHE_DIR"):  # set by this process's robosuite import
+        env.pop(inherited, None)
     command = [sys.executable, "-m", "maple_rl.cli.main", "train", "--task", "lift", "--preset", "smoke"]
     command += ["--epochs", "1", "--out", str(tmp_path / "runs")]
     subprocess.run(command, env=env, capture_output=True, check=True)
 
     monkeypatch.setenv("MAPLE_RL_CACHE", env["MAPLE_RL_CACHE"])
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
     cfg = load_preset("smoke")  # the run's configuration: task lift, precision auto, device auto
     stamp = stamp_path(cfg)
     assert stamp.exists()

@@ -66,7 +66,12 @@ def stamp_path(cfg: TrainConfig) -> Path:
         "bf16" if use_bf16(cfg.sac.precision, torch.device(device)) else "fp32",
     ]
     key = hashlib.sha256("\n".join(parts).encode()).hexdigest()[:20]
-    return cache_dir() / "numba" / f"warm_{key}"
+    return numba_cache_dir() / f"warm_{key}"
+
+
+def numba_cache_dir() -> Path:
+    """Where numba caches the kernels: NUMBA_CACHE_DIR, which maple-rl sets to its cache folder's numba/."""
+    return Path(os.environ.get("NUMBA_CACHE_DIR", cache_dir() / "numba"))
 
 
 def fill_kernel_cache(cfg: TrainConfig) -> bool:
