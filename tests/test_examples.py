@@ -1,6 +1,7 @@
 """The scripts in examples/ run end to end on the real simulator with tiny budgets."""
 
 import runpy
+import tempfile
 from pathlib import Path
 
 import imageio.v2 as imageio
@@ -15,7 +16,8 @@ def example(name):
     return runpy.run_path(str(EXAMPLES / name))["main"]
 
 
-def test_stable_baselines3_sac_trains_and_saves_on_flat_lift(tmp_path):
+def test_stable_baselines3_sac_trains_and_saves_on_flat_lift(tmp_path, monkeypatch):
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # SB3's quiet logger makes a folder there
     out = tmp_path / "sac_lift.zip"
     argv = [
         "--steps",
