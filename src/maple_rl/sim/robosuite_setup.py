@@ -30,11 +30,16 @@ def cache_dir() -> Path:
     return root
 
 
+def numba_cache_dir() -> Path:
+    """Where numba caches the kernels: NUMBA_CACHE_DIR, else the cache folder's numba/ (set on import)."""
+    return Path(os.environ.get("NUMBA_CACHE_DIR", cache_dir() / "numba"))
+
+
 def import_robosuite() -> Any:
     """Return the `robosuite` module, imported with private macros and a writable numba cache."""
     if "robosuite" in sys.modules:
         return sys.modules["robosuite"]
-    os.environ.setdefault("NUMBA_CACHE_DIR", str(cache_dir() / "numba"))
+    os.environ["NUMBA_CACHE_DIR"] = str(numba_cache_dir())
     os.environ.setdefault("MUJOCO_GL", "egl")
     os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
     macros = types.ModuleType("robosuite.macros_private")

@@ -23,7 +23,7 @@ from pathlib import Path
 import torch
 
 from maple_rl.learner.precision import use_bf16
-from maple_rl.sim.robosuite_setup import cache_dir
+from maple_rl.sim.robosuite_setup import numba_cache_dir
 from maple_rl.training.config import TrainConfig
 from maple_rl.training.setup import resolve_device
 
@@ -67,11 +67,6 @@ def stamp_path(cfg: TrainConfig) -> Path:
     ]
     key = hashlib.sha256("\n".join(parts).encode()).hexdigest()[:20]
     return numba_cache_dir() / f"warm_{key}"
-
-
-def numba_cache_dir() -> Path:
-    """Where numba caches the kernels: NUMBA_CACHE_DIR, which maple-rl sets to its cache folder's numba/."""
-    return Path(os.environ.get("NUMBA_CACHE_DIR", cache_dir() / "numba"))
 
 
 def fill_kernel_cache(cfg: TrainConfig) -> bool:
