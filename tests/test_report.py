@@ -366,6 +366,19 @@ def test_epochs_to_success_counts_seeds_that_never_get_there_as_censored(tmp_pat
         build_report([tmp_path], tmp_path / "bad", threshold=0)
 
 
+def test_each_runs_best_evaluation_is_its_earliest_highest_with_the_steps_collected_by_then(tmp_path):
+    make_run(tmp_path, "lift", 0, success=[0.0, 0.75, 0.4, 0.75, 0.45])
+    make_run(tmp_path, "lift", 1, success=[0.1])
+    report = build_report([tmp_path], tmp_path / "out")
+    table = next(table for table in report.tables if table.title.startswith("Each run"))
+    # Seed 0's 75 % at epochs 10 and 30: the first, after 11 epochs of 3,000 low-level steps.
+    assert table.rows == [
+        ["lift", "0", "0-49", "75 (10, 33,000)", "45 (40)"],
+        ["lift", "1", "0-9", "10 (0, 3,000)", "10 (0)"],
+    ]
+    assert "| lift | 0 | 0-49 | 75 (10, 33,000) | 45 (40) |" in report.path.read_text()
+
+
 def test_memory_table_gives_each_runs_rss_at_epoch_10_at_its_last_epoch_and_its_peak(tmp_path):
     rss = [1000.0 + epoch for epoch in range(30)]
     rss[15] = 1400.0

@@ -33,6 +33,7 @@ from maple_rl.experiments.tables import (
     detail_table,
     evaluation_history_tables,
     memory_table,
+    run_table,
     sample_efficiency_table,
     staged_table,
     success_pivot_table,
@@ -181,6 +182,7 @@ def build_report(
     report.tables.append(detail_table(groups, final_window))
     optional_tables = (
         sample_efficiency_table(groups, threshold),
+        run_table(groups),
         staged_table(groups, final_window),
         clutter_table(groups),
         memory_table(groups),

@@ -139,6 +139,32 @@ def sample_efficiency_table(groups: Sequence[RunGroup], threshold: float) -> Tab
     return table if table.rows else None
 
 
+def run_table(groups: Sequence[RunGroup]) -> Table | None:
+    """Per run: its last logged epoch, its best evaluation (the earliest of equals) with the low-level
+    steps collected by then, and its last evaluation; None when no run has evaluations."""
+    table = Table(
+        "Each run's best and last evaluation (success in %)",
+        ["configuration", "seed", "epochs logged", "best (epoch, env steps)", "last (epoch)"],
+    )
+    for group in groups:
+        for run in group.runs:
+            evaluated, success = run.eval_series(EVAL_SUCCESS)
+            if not evaluated.size:
+                continue
+            best = int(np.argmax(success))
+            steps = run.progress["env_steps"][np.flatnonzero(run.progress["epoch"] == evaluated[best])[0]]
+            table.rows.append(
+                [
+                    group.label(),
+                    str(run.seed),
+                    f"0-{int(run.progress['epoch'][-1])}",
+                    f"{100 * success[best]:.0f} ({evaluated[best]}, {steps:,.0f})",
+                    f"{100 * success[-1]:.0f} ({evaluated[-1]})",
+                ]
+            )
+    return table if table.rows else None
+
+
 def staged_table(groups: Sequence[RunGroup], window: int = 1) -> Table | None:
     """Final staged success (%) per `eval/stage/<name>` column (thesis Table 7.3); None without stages."""
     stages = list(
