@@ -106,6 +106,11 @@ def detail_table(groups: Sequence[RunGroup], window: int = 1) -> Table:
     return table
 
 
+def _steps_at(run: RunData, epoch: int) -> float:
+    """The low-level steps the run had collected by the end of `epoch`."""
+    return float(run.progress["env_steps"][np.flatnonzero(run.progress["epoch"] == epoch)[0]])
+
+
 def sample_efficiency_table(groups: Sequence[RunGroup], threshold: float) -> Table | None:
     """Per group: the epochs (and low-level steps) to the first evaluation at >= `threshold` % success.
 
@@ -129,8 +134,7 @@ def sample_efficiency_table(groups: Sequence[RunGroup], threshold: float) -> Tab
             epoch = int(evaluated[reached[0]])
             cells.append(f"{epoch} (s{run.seed})")
             epochs.append(epoch)
-            row = np.flatnonzero(run.progress["epoch"] == epoch)[0]
-            steps.append(float(run.progress["env_steps"][row]))
+            steps.append(_steps_at(run, epoch))
         if cells:
             count = f"{len(epochs)} of {len(cells)}"
             mean_epoch = f"{np.mean(epochs):.1f}" if epochs else "-"
@@ -152,7 +156,7 @@ def run_table(groups: Sequence[RunGroup]) -> Table | None:
             if not evaluated.size:
                 continue
             best = int(np.argmax(success))
-            steps = run.progress["env_steps"][np.flatnonzero(run.progress["epoch"] == evaluated[best])[0]]
+            steps = _steps_at(run, int(evaluated[best]))
             table.rows.append(
                 [
                     group.label(),
