@@ -409,3 +409,29 @@ def test_every_evaluation_is_tabled_with_its_stages_mean_over_the_seeds_evaluate
         ["20", "-", "100 (100 / 100)"],
     ]
     assert "| 10 | - | 40 (80 / 40) |" in report.path.read_text()
+
+
+def test_heldout_evaluations_of_checkpoints_are_tabled_per_run_with_their_stages(tmp_path):
+    run = make_run(tmp_path, "lift", 0, success=[0.0, 0.5, 1.0])
+    make_run(tmp_path, "lift", 1, success=[0.0, 0.5])  # no held-out evaluations: no column
+    (run / "heldout").mkdir()
+    for epoch, outcomes in ((9, [(False, False), (True, False)]), (19, [(True, True), (True, True)])):
+        episodes = [
+            {"primitives": ["grasp"], "success": solved, "stage_success": {"grasp": grasped}}
+            for grasped, solved in outcomes
+        ]
+        data = {"checkpoint": f"checkpoints/epoch_{epoch:05d}.pt", "epoch": epoch, "episodes": episodes}
+        (run / "heldout" / f"epoch_{epoch:05d}.json").write_text(json.dumps(data))
+    report = build_report([tmp_path], tmp_path / "out")
+    table = next(table for table in report.tables if table.title.startswith("Held-out"))
+    assert table.headers == ["checkpoint epoch", "lift, seed 0: success (grasp)"]
+    assert table.rows == [["9", "0 (50)"], ["19", "100 (100)"]]
+    assert "| 19 | 100 (100) |" in report.path.read_text()
+    # The curves figure gets a held-out panel: seed 0's checkpoints alone (seed 1 has none).
+    (curve,) = report.curves["lift"]["held-out success of saved checkpoints (%)"]
+    assert curve.epochs.tolist() == [9, 19] and curve.mean.tolist() == [0.0, 100.0]
+    assert curve.seeds.tolist() == [1, 1]
+    # --until leaves out the checkpoints saved after it.
+    report = build_report([tmp_path], tmp_path / "until", until=10)
+    table = next(table for table in report.tables if table.title.startswith("Held-out"))
+    assert table.rows == [["9", "0 (50)"]]

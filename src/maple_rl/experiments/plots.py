@@ -44,7 +44,21 @@ class SequenceChart:
 
 def learning_curve(group: RunGroup, column: str, label: str, scale: float = 1.0) -> LearningCurve:
     """Mean/std over the group's seeds at every epoch where at least one seed has a value."""
-    series = [run.eval_series(column) for run in group.runs]
+    return _curve_over_seeds([run.eval_series(column) for run in group.runs], label, scale)
+
+
+def heldout_curve(group: RunGroup, label: str) -> LearningCurve:
+    """Held-out success (%) of the group's checkpoints (`heldout/`), mean/std over the seeds per epoch."""
+    series = []
+    for run in group.runs:
+        epochs = sorted(run.heldout)
+        success = [np.mean([e["success"] for e in run.heldout[epoch]["episodes"]]) for epoch in epochs]
+        series.append((np.array(epochs, dtype=int), np.array(success, dtype=float)))
+    return _curve_over_seeds(series, label, 100.0)
+
+
+def _curve_over_seeds(series: list[tuple[np.ndarray, np.ndarray]], label: str, scale: float) -> LearningCurve:
+    """Per-seed (epochs, values) -> mean/std over the seeds with a value at each epoch."""
     epochs = np.unique(np.concatenate([epochs for epochs, _ in series])) if series else np.zeros(0, int)
     table = np.full((len(series), epochs.size), np.nan)
     for row, (run_epochs, values) in enumerate(series):

@@ -18,6 +18,7 @@ from maple_rl.experiments.plots import (
     PRIMITIVE_ORDER,
     LearningCurve,
     SequenceChart,
+    heldout_curve,
     learning_curve,
     plot_learning_curves,
     plot_sequence_chart,
@@ -32,6 +33,7 @@ from maple_rl.experiments.tables import (
     clutter_table,
     detail_table,
     evaluation_history_tables,
+    heldout_table,
     memory_table,
     run_table,
     sample_efficiency_table,
@@ -41,6 +43,7 @@ from maple_rl.experiments.tables import (
 
 SUCCESS_METRIC = "eval success (%)"
 RETURN_METRIC = "eval return"
+HELDOUT_METRIC = "held-out success of saved checkpoints (%)"
 # The training figure's panels: what the temperatures do to the two policies' entropies (MAPLE's
 # high-entropy phase, docs/original_code.md#entropy-targets-and-their-schedule), every epoch.
 TRAINING_METRICS = {
@@ -185,6 +188,7 @@ def build_report(
         run_table(groups),
         staged_table(groups, final_window),
         clutter_table(groups),
+        heldout_table(groups),
         memory_table(groups),
     )
     for optional in optional_tables:
@@ -201,6 +205,8 @@ def build_report(
                 learning_curve(g, EVAL_SUCCESS, g.label(exclude=[TASK_FIELD]), 100.0) for g in task_groups
             ],
         }
+        if any(run.heldout for g in task_groups for run in g.runs):
+            curves[HELDOUT_METRIC] = [heldout_curve(g, g.label(exclude=[TASK_FIELD])) for g in task_groups]
         path = out / f"curves_{_slug(task)}.png"
         report.curves[task] = plot_learning_curves(curves, f"{task}: evaluation over training", path)
         report.figures.append(path)

@@ -28,13 +28,15 @@ CLUTTER_FILE = re.compile(r"clutter_(\w+)\.json$")
 
 @dataclass
 class RunData:
-    """One run: its flattened config, progress columns, evaluation episodes and clutter evaluations."""
+    """One run: its flattened config, progress columns, evaluation episodes, clutter evaluations and
+    held-out evaluations of its checkpoints (`heldout/epoch_NNNNN.json`, `maple-rl eval --json`)."""
 
     path: Path
     config: dict[str, object]
     progress: dict[str, np.ndarray]
     eval_epochs: list[int] = field(default_factory=list)
     clutter: dict[str, dict] = field(default_factory=dict)
+    heldout: dict[int, dict] = field(default_factory=dict)
 
     @property
     def name(self) -> str:
@@ -115,7 +117,12 @@ def load_run(path: str | os.PathLike) -> RunData:
         for file in sorted((path / "evaluations").glob("clutter_*.json"))
         if (match := CLUTTER_FILE.search(file.name))
     }
-    return RunData(path, config, read_progress(path / "progress.csv"), eval_epochs, clutter)
+    heldout = {
+        int(match.group(1)): json.loads(file.read_text())
+        for file in sorted((path / "heldout").glob("epoch_*.json"))
+        if (match := EVAL_FILE.search(file.name))
+    }
+    return RunData(path, config, read_progress(path / "progress.csv"), eval_epochs, clutter, heldout)
 
 
 def find_run_dirs(path: Path) -> list[Path]:
@@ -154,4 +161,6 @@ def until_epoch(run: RunData, last: int) -> RunData:
     """
     keep = run.progress["epoch"] <= last
     progress = {column: values[keep] for column, values in run.progress.items()}
-    return RunData(run.path, run.config, progress, [e for e in run.eval_epochs if e <= last], run.clutter)
+    evaluated = [e for e in run.eval_epochs if e <= last]
+    heldout = {epoch: data for epoch, data in run.heldout.items() if epoch <= last}
+    return RunData(run.path, run.config, progress, evaluated, run.clutter, heldout)

@@ -220,6 +220,37 @@ def evaluation_history_tables(groups: Sequence[RunGroup]) -> list[Table]:
     return tables
 
 
+def heldout_table(groups: Sequence[RunGroup]) -> Table | None:
+    """Per checkpoint epoch, each run's held-out evaluation (`heldout/`): success and staged success
+    (%) over its episodes, one column per run; None when no run has one."""
+    runs = [(group, run) for group in groups for run in group.runs if run.heldout]
+    if not runs:
+        return None
+    headers = ["checkpoint epoch"]
+    stages = {}
+    for group, run in runs:
+        first = next(iter(run.heldout.values()))["episodes"]
+        stages[id(run)] = list(first[0]["stage_success"]) if first else []
+        detail = f" ({' / '.join(stages[id(run)])})" if stages[id(run)] else ""
+        headers.append(f"{group.label()}, seed {run.seed}: success{detail}")
+    table = Table("Held-out evaluations of saved checkpoints, success (%) and (staged success, %)", headers)
+    for epoch in sorted({epoch for _, run in runs for epoch in run.heldout}):
+        cells = []
+        for _, run in runs:
+            episodes = run.heldout.get(epoch, {}).get("episodes", [])
+            if not episodes:
+                cells.append("-")
+                continue
+            success = _percent(np.array([float(e["success"]) for e in episodes]))
+            staged = [
+                _percent(np.array([float(e["stage_success"].get(stage, np.nan)) for e in episodes]))
+                for stage in stages[id(run)]
+            ]
+            cells.append(f"{success} ({' / '.join(staged)})" if staged else success)
+        table.rows.append([str(epoch), *cells])
+    return table
+
+
 def _evaluations(run: RunData, stages: list[str]) -> dict[int, list[float]]:
     """Epoch -> [success, each stage's success (NaN where the run has no such column)], fractions."""
     epochs, success = run.eval_series(EVAL_SUCCESS)
