@@ -50,7 +50,7 @@ def test_pipelined_run_fills_the_replay_and_resumes_bit_for_bit(tmp_path):
     assert a["pending_collection"]["seed"] == b["pending_collection"]["seed"]
 
 
-def test_collector_process_is_pinned_reports_errors_and_is_reaped_on_exceptions():
+def test_collector_process_is_pinned_reports_errors_and_is_reaped_on_exceptions(capfd):
     cfg = apply_overrides(load_preset("smoke"), PIPELINED_TOY)
     env = maple_rl.make("toy_point", **cfg.env.options())
     obs_dim = env.observation_space.shape[0]
@@ -90,3 +90,5 @@ def test_collector_process_is_pinned_reports_errors_and_is_reaped_on_exceptions(
     with pytest.raises(ChildProcessError):  # reaped: no zombie left
         os.waitpid(pid, os.WNOHANG)
     assert os.sched_getaffinity(0) == own_cpus
+    # Stopped mid-handshake, the collector leaves no stray traceback (the request travels by value).
+    assert "Traceback" not in capfd.readouterr().err

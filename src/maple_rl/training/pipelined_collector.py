@@ -29,6 +29,7 @@ import contextlib
 import multiprocessing
 import multiprocessing.connection
 import os
+import pickle
 import signal
 import traceback
 from typing import Any
@@ -93,7 +94,7 @@ def _collector_main(
         return
     while True:
         try:
-            message = conn.recv()
+            message = pickle.loads(conn.recv_bytes())
         except (EOFError, ConnectionError):  # the trainer is gone
             return
         if message is None:
@@ -142,7 +143,7 @@ class PipelinedCollector:
         if self.in_flight:
             raise RuntimeError("a collection is already in flight: take its result first")
         try:
-            self.conn.send((budget, unit, request))
+            self._send((budget, unit, request))
         except OSError:
             self.process.join(SHUTDOWN_TIMEOUT_S)
             raise RuntimeError(
@@ -150,6 +151,12 @@ class PipelinedCollector:
                 "with pipelined_collection must run as a file with an `if __name__ == '__main__':` guard"
             ) from None
         self.in_flight = True
+
+    def _send(self, message: tuple | None) -> None:
+        # By value, with plain pickle: Connection.send would pass the weights' storage as file
+        # descriptors that the collector fetches over a socket, a handshake that prints a stray
+        # traceback in the trainer when the collector is stopped in the middle of it.
+        self.conn.send_bytes(pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL))
 
     def busy(self) -> bool:
         """Whether a collection is in flight and not finished yet."""
@@ -175,7 +182,7 @@ class PipelinedCollector:
         self.closed = True
         if not self.in_flight and self.process.is_alive():
             with contextlib.suppress(OSError):  # the process may have ended already
-                self.conn.send(None)
+                self._send(None)
             self.process.join(SHUTDOWN_TIMEOUT_S)
         for stop in (self.process.terminate, self.process.kill):
             if self.process.is_alive():
