@@ -1,6 +1,7 @@
 """Gesture classifier on the real recordings, segmentation, gesture demonstrations and the CLI."""
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +30,12 @@ from maple_rl.prior.synthetic_demonstration import (
 )
 from maple_rl.sim.registry import reference_sequence
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "gestures"
+# The recordings are not part of the repository: beside it in shared/, or where MAPLE_RL_GESTURE_DATA says.
+DATA = Path(
+    os.environ.get(
+        "MAPLE_RL_GESTURE_DATA", Path(__file__).resolve().parents[2] / "shared" / "data" / "gestures"
+    )
+)
 TASK = ["atomic", "reach", "grasp", "push", "open"]
 
 pytestmark = pytest.mark.skipif(
