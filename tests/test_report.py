@@ -239,7 +239,7 @@ def test_hidden_size_report_tables_curves_and_charts(tmp_path):
     assert big.std == pytest.approx([0.0, np.std([45, 50, 40]), np.std([90, 100, 80])])
     assert big.seeds.tolist() == [3, 3, 3]
 
-    # Sequence charts: first/middle/last epoch, one row per evaluation episode, first seed of each group.
+    # Sequence charts: first/middle/last epoch, one row per evaluation episode, one seed per group.
     assert [(chart.epoch, len(chart.rows)) for chart in report.charts] == [(0, 4), (10, 4), (20, 4)] * 2
     assert report.charts[2].rows[3] == ["grasp", "atomic", "reach", "release"]
     assert report.charts[2].success == [True] * 4
@@ -253,6 +253,7 @@ def test_hidden_size_report_tables_curves_and_charts(tmp_path):
     assert last[2] == f"{expected:.2f} ± 0.00"
     assert last[3] == "grasp, reach, release"
     assert last[4] == "0.25 ± 0.00"  # one of four episodes has one extra (atomic) step
+    assert last[5] == "s0, s1, s2"
 
     # Temperatures and entropies: every epoch, not only the evaluated ones (make_run logs 0.5).
     training = report.training["stack"]
@@ -334,6 +335,33 @@ def test_until_compares_runs_of_different_lengths_at_a_common_epoch(tmp_path):
     assert [chart.epoch for chart in report.charts] == [0]  # the epoch-20 episodes are past the cut
     with pytest.raises(ValueError, match="--until"):
         build_report([tmp_path], tmp_path / "bad", until=-1)
+
+
+def test_charts_follow_the_longest_seed_and_sequence_quality_averages_the_seeds_that_logged_the_epoch(
+    tmp_path,
+):
+    # Seed 0 stopped after epoch 10; seed 1 went on to epoch 20.
+    make_run(tmp_path, "lift", 0, success=[0.0, 0.5], episodes={0: [["reach"]], 10: [["grasp", "reach"]]})
+    make_run(
+        tmp_path,
+        "lift",
+        1,
+        success=[0.0, 0.5, 1.0],
+        episodes={0: [["atomic"]], 10: [["grasp", "atomic", "reach"]], 20: [["grasp", "reach"]] * 2},
+    )
+    report = build_report([tmp_path], tmp_path / "out")
+    assert [(chart.epoch, chart.rows) for chart in report.charts] == [
+        (0, [["atomic"]]),
+        (10, [["grasp", "atomic", "reach"]]),
+        (20, [["grasp", "reach"]] * 2),
+    ]
+    assert {path.name for path in report.figures if path.name.startswith("sequences_")} == {
+        f"sequences_lift_s1_e{epoch:05d}.png" for epoch in (0, 10, 20)
+    }
+    quality = next(table for table in report.tables if table.title.startswith("Sequence quality"))
+    by_epoch = {row[1]: row for row in quality.rows}
+    assert by_epoch["10"][4:] == ["0.50 ± 0.50", "s0, s1"]  # edit distance to "grasp, reach": 0 and 1
+    assert by_epoch["20"][4:] == ["0.00 ± 0.00", "s1"]  # not seed 0's epoch 10 standing in for it
 
 
 def test_seeds_run_on_different_cpus_are_one_configuration_and_the_report_says_where(tmp_path):

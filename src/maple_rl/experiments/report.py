@@ -120,23 +120,31 @@ def reference_for(group: RunGroup, reference: str | None) -> list[str] | None:
         return None
 
 
-def _nearest_episodes(run: RunData, epoch: int) -> list[dict]:
-    chosen = select_epochs(run.eval_epochs, [epoch])
-    return run.episodes(chosen[0]) if chosen else []
+def charted_run(group: RunGroup) -> RunData:
+    """The seed whose sequences are charted: the first of those with the most evaluation epochs."""
+    return max(group.runs, key=lambda run: len(run.eval_epochs))
 
 
 def quality_table(
     groups: Sequence[RunGroup], epochs: Sequence[int] | None, reference: str | None
 ) -> Table | None:
-    """Per group and charted epoch: f_comp and the edit distance to the reference, over seeds."""
+    """Per group and charted epoch: f_comp and edit distance to the reference, over the seeds logging it."""
     table = Table(
-        "Sequence quality of evaluation episodes, mean ± std over seeds",
-        ["configuration", "epoch", "compositionality f_comp", "reference", "edit distance to reference"],
+        "Sequence quality of evaluation episodes, mean ± std over the seeds that logged the epoch",
+        [
+            "configuration",
+            "epoch",
+            "compositionality f_comp",
+            "reference",
+            "edit distance to reference",
+            "seeds",
+        ],
     )
     for group in groups:
         target = reference_for(group, reference) if any(run.eval_epochs for run in group.runs) else None
-        for epoch in select_epochs(group.runs[0].eval_epochs, epochs):
-            sketches = [[task_sketch(ep) for ep in _nearest_episodes(run, epoch)] for run in group.runs]
+        for epoch in select_epochs(charted_run(group).eval_epochs, epochs):
+            logged = [run for run in group.runs if epoch in run.eval_epochs]
+            sketches = [[task_sketch(ep) for ep in run.episodes(epoch)] for run in logged]
             scores = Summary.of([compositionality_score(per_run) for per_run in sketches])
             distance = (
                 Summary.of([mean_edit_distance(per_run, target) for per_run in sketches]) if target else None
@@ -148,6 +156,7 @@ def quality_table(
                     f"{scores.mean:.2f} ± {scores.std:.2f}" if scores.values else "-",
                     ", ".join(target) if target else "-",
                     f"{distance.mean:.2f} ± {distance.std:.2f}" if distance and distance.values else "-",
+                    ", ".join(f"s{run.seed}" for run in logged),
                 ]
             )
     return table if table.rows else None
@@ -225,7 +234,7 @@ def build_report(
     all_names = [name for group in groups for name in _primitive_names(group)]
     colors = primitive_colors(all_names)
     for group in groups:
-        run = group.runs[0]  # one seed per group keeps the report readable
+        run = charted_run(group)  # one seed per group keeps the report readable
         for epoch in select_epochs(run.eval_epochs, epochs):
             chart = sequence_chart(
                 f"{group.label()} (seed {run.seed}), epoch {epoch}", epoch, run.episodes(epoch)
