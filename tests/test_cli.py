@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.metadata
+import io
 import json
 import re
 import subprocess
@@ -111,3 +112,27 @@ def test_an_internal_error_keeps_its_traceback(tmp_path):
     assert done.returncode == 1
     assert "Traceback" in done.stderr and "ValueError: an internal bug" in done.stderr
     assert "maple-rl: error" not in done.stderr
+
+
+class Terminal(io.StringIO):
+    """A stderr that says it is a terminal, as an interactive shell's is."""
+
+    def isatty(self) -> bool:
+        return True
+
+
+def test_evaluation_and_demos_show_progress_bars_on_a_terminal_and_keep_stdout_clean(
+    smoke_lift_run, tmp_path, capsys, monkeypatch
+):
+    evaluate = ["eval", str(smoke_lift_run), "--episodes", "2", "--json"]
+    assert main(evaluate) == 0
+    piped = capsys.readouterr()
+    assert piped.err == "" and json.loads(piped.out)["num_episodes"] == 2  # no bar into a log file
+    terminal = Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    assert main(evaluate) == 0
+    assert json.loads(capsys.readouterr().out)["num_episodes"] == 2
+    assert "0/2 [" in terminal.getvalue() and "episode/s" in terminal.getvalue()
+    assert main(["demos", "lift", "--episodes", "1", "--out", str(tmp_path / "demos.hdf5"), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["demos"] == 1
+    assert "0/1 [" in terminal.getvalue() and "demo/s" in terminal.getvalue()

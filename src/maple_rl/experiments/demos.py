@@ -22,6 +22,7 @@ from typing import Any
 
 import h5py
 import numpy as np
+from tqdm import tqdm
 
 import maple_rl
 from maple_rl.errors import UserError
@@ -154,6 +155,7 @@ def record_demos(
     env = maple_rl.make(task, **options)
     kept: list[Trajectory] = []
     attempts = 0
+    bar = tqdm(total=episodes, unit="demo", disable=None, leave=False, dynamic_ncols=True)
     try:
         rng = np.random.default_rng(seed)
         while len(kept) < episodes and attempts < MAX_ATTEMPTS_PER_DEMO * episodes:
@@ -161,6 +163,7 @@ def record_demos(
             attempts += 1
             if trajectory.success or keep_failures:
                 kept.append(trajectory)
+                bar.update()
         env_args = {
             "env_name": type(env.sim_env).__name__,
             "type": 1,  # robomimic's EnvType.ROBOSUITE_TYPE
@@ -180,6 +183,7 @@ def record_demos(
         }
         write_hdf5(out, kept, env_args, env.sim_env.sim.model.get_xml())
     finally:
+        bar.close()
         env.close()
     return {
         "task": task,

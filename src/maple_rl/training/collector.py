@@ -21,6 +21,7 @@ from typing import Any, Protocol
 
 import gymnasium as gym
 import numpy as np
+from tqdm import tqdm
 
 from maple_rl.prior import PriorKnowledge, parse_sequence, sequence_from_gesture_file
 from maple_rl.training.config import PriorConfig
@@ -135,8 +136,9 @@ class Collector:
         return 1
 
     def collect_episodes(self, count: int, deterministic: bool) -> list[EpisodeStats]:
-        """Exactly `count` whole episodes, nothing stored (evaluation of a saved run)."""
-        return [self.run_episode(deterministic) for _ in range(count)]
+        """Exactly `count` whole episodes, nothing stored (evaluation of a saved run); a bar on a terminal."""
+        episodes = tqdm(range(count), unit="episode", disable=None, leave=False, dynamic_ncols=True)
+        return [self.run_episode(deterministic) for _ in episodes]
 
     def run_episode(
         self,
