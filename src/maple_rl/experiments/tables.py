@@ -226,17 +226,16 @@ def heldout_table(groups: Sequence[RunGroup]) -> Table | None:
     runs = [(group, run) for group in groups for run in group.runs if run.heldout]
     if not runs:
         return None
-    headers = ["checkpoint epoch"]
-    stages = {}
-    for group, run in runs:
-        first = next(iter(run.heldout.values()))["episodes"]
-        stages[id(run)] = list(first[0]["stage_success"]) if first else []
-        detail = f" ({' / '.join(stages[id(run)])})" if stages[id(run)] else ""
-        headers.append(f"{group.label()}, seed {run.seed}: success{detail}")
+    firsts = [next(iter(run.heldout.values()))["episodes"] for _, run in runs]
+    stages = [list(first[0]["stage_success"]) if first else [] for first in firsts]
+    headers = ["checkpoint epoch"] + [
+        f"{group.label()}, seed {run.seed}: success" + (f" ({' / '.join(names)})" if names else "")
+        for (group, run), names in zip(runs, stages, strict=True)
+    ]
     table = Table("Held-out evaluations of saved checkpoints, success (%) and (staged success, %)", headers)
     for epoch in sorted({epoch for _, run in runs for epoch in run.heldout}):
         cells = []
-        for _, run in runs:
+        for (_, run), names in zip(runs, stages, strict=True):
             episodes = run.heldout.get(epoch, {}).get("episodes", [])
             if not episodes:
                 cells.append("-")
@@ -244,7 +243,7 @@ def heldout_table(groups: Sequence[RunGroup]) -> Table | None:
             success = _percent(np.array([float(e["success"]) for e in episodes]))
             staged = [
                 _percent(np.array([float(e["stage_success"].get(stage, np.nan)) for e in episodes]))
-                for stage in stages[id(run)]
+                for stage in names
             ]
             cells.append(f"{success} ({' / '.join(staged)})" if staged else success)
         table.rows.append([str(epoch), *cells])
