@@ -55,8 +55,7 @@ class ChoiceRecorder:
         result = self.env.step(action)
         info = result[-1]
         if action[0] == self.k and not info["cut"]:  # a cut step is not part of the episode
-            target = self.env.primitives[self.k].affordance_point()
-            self.episodes[-1].append((nearest_offset(target, keypoints), info["affordance"]))
+            self.episodes[-1].append((nearest_offset(info["target"], keypoints), info["affordance"]))
         return result
 
 
@@ -91,8 +90,8 @@ def first_primitive(env, collector: Collector, k: int, primitive: str, episodes:
         keypoints = env.task.keypoints(env.sim_env).get(primitive)
         _, _, _, _, info = env.step((k, torch.tanh(mean).numpy()))
         scores.append(info["affordance"])
-        stages.append(env.task.stage_success(env.sim_env))
-        offset = nearest_offset(env.primitives[k].affordance_point(), keypoints)
+        stages.append(info["stage_success"])
+        offset = nearest_offset(info["target"], keypoints)
         if offset is not None:
             offsets.append(offset)
     rates = {stage: float(np.mean([s[stage] for s in stages])) for stage in stages[0]}

@@ -7,6 +7,7 @@ import maple_rl
 
 INFO_KEYS = {
     "primitive",
+    "target",
     "low_level_steps",
     "affordance",
     "aff_success",

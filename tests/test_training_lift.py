@@ -6,8 +6,11 @@ The resumed run must match an uninterrupted one row for row (wall-clock columns 
 import csv
 
 import imageio.v2 as imageio
+import numpy as np
 import pytest
 
+import maple_rl
+from maple_rl.cli.main import main
 from maple_rl.errors import UserError
 from maple_rl.training import apply_overrides, evaluate_run, load_preset, train
 from maple_rl.training.checkpoint import load_checkpoint
@@ -75,3 +78,28 @@ def test_lift_smoke_run_checkpoints_resumes_and_evaluates(tmp_path):
     assert video["frames"] >= steps >= 1  # one frame per control step, at least one per primitive
     frames = imageio.mimread(tmp_path / "rollout.mp4")
     assert len(frames) == video["frames"] and frames[0].shape == (96, 96, 3)
+
+
+def test_a_traced_evaluation_shows_where_each_primitive_aimed_and_what_it_earned(smoke_lift_run, capsys):
+    result = evaluate_run(smoke_lift_run, episodes=2, seed=0, trace=True)
+    workspace = maple_rl.make("lift").unwrapped.task.workspace
+    for episode in result["episodes"]:
+        steps = episode["steps"]
+        assert [step["primitive"] for step in steps] == episode["primitives"]
+        assert sum(step["reward"] for step in steps) == pytest.approx(episode["return"])
+        for stage, reached in episode["stage_success"].items():  # a stage is reached at some primitive
+            assert reached == any(step["stage_success"][stage] for step in steps)
+        for step in steps:
+            if step["primitive"] in ("atomic", "release"):
+                assert step["target"] is None and step["affordance"] == 1.0
+            else:  # the mapped parameters lie in the primitive's bounds
+                low, high = workspace.bounds(step["primitive"])
+                assert np.all(low - 1e-9 <= step["target"]) and np.all(step["target"] <= high + 1e-9)
+    assert evaluate_run(smoke_lift_run, episodes=2, seed=0)["episodes"] == [
+        {key: value for key, value in episode.items() if key != "steps"} for episode in result["episodes"]
+    ]  # tracing changes nothing else
+    assert main(["eval", str(smoke_lift_run), "--episodes", "2", "--trace"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == 2 + 2 + sum(len(e["steps"]) for e in result["episodes"])
+    assert main(["eval", str(smoke_lift_run), "--trace", "--clutter", "low"]) == 2
+    assert "leave out --video and --clutter" in capsys.readouterr().err

@@ -170,8 +170,9 @@ class PrimitiveEnv(gym.Env):
         primitive.reset(params, state)
         self.task.start_primitive(self.sim_env)
         keypoints = self.task.keypoints(self.sim_env).get(primitive.name)
+        target = primitive.affordance_point()
         score, aff_success = affordance_score(
-            primitive.affordance_point(),
+            target,
             keypoints,
             self.task.threshold(primitive.name),
             self.affordance_formula,
@@ -189,6 +190,7 @@ class PrimitiveEnv(gym.Env):
         used = self._steps if self.horizon_unit == "steps" else self._decisions
         info = {
             "primitive": primitive.name,
+            "target": None if target is None else np.array(target, dtype=np.float64),
             "low_level_steps": execution.steps,
             "primitive_completed": execution.completed,
             "affordance": score,

@@ -120,6 +120,7 @@ class ToyPointEnv(gym.Env):
         used = self._steps_used if self.horizon_unit == "steps" else self._primitives_used
         info = {
             "primitive": name,
+            "target": params.copy() if name == "move" else None,
             "low_level_steps": steps,
             "affordance": affordance,
             "aff_success": affordance >= 1.0,

@@ -55,16 +55,20 @@ class EpisodeStats:
     low_level_steps: int = 0
     affordances: list[float] = field(default_factory=list)
     shaping: list[float] = field(default_factory=list)
+    steps: list[dict[str, Any]] | None = None  # per primitive, when the collector traces
 
     def to_json(self) -> dict[str, Any]:
-        """The episode as written to eval/epoch_NNNNN.json."""
-        return {
+        """The episode as written to eval/epoch_NNNNN.json (with `steps` when traced)."""
+        episode = {
             "primitives": self.primitives,
             "success": self.success,
             "solved_at": self.solved_at,
             "return": self.ret,
             "stage_success": self.stage_success,
         }
+        if self.steps is not None:
+            episode["steps"] = self.steps
+        return episode
 
 
 def build_prior(cfg: PriorConfig, primitive_names: list[str]) -> PriorKnowledge | None:
@@ -87,7 +91,11 @@ def agent_obs_dim(env: gym.Env, prior: PriorKnowledge | None, prior_cfg: PriorCo
 
 
 class Collector:
-    """Runs episodes of `env` with `agent`; episode seeds come from the trainer's numpy Generator."""
+    """Runs episodes of `env` with `agent`; episode seeds come from the trainer's numpy Generator.
+
+    With `trace`, each episode also keeps a record of every primitive (`EpisodeStats.steps`): its
+    name, target, low-level steps, reward, affordance score, stage rewards and stage flags.
+    """
 
     def __init__(
         self,
@@ -96,8 +104,9 @@ class Collector:
         rng: np.random.Generator,
         prior: PriorKnowledge | None = None,
         prior_cfg: PriorConfig | None = None,
+        trace: bool = False,
     ) -> None:
-        self.env, self.agent, self.rng = env, agent, rng
+        self.env, self.agent, self.rng, self.trace = env, agent, rng, trace
         self.prior = prior
         prior_cfg = prior_cfg or PriorConfig()
         self.prior_as_input = prior is not None and prior_cfg.as_input
@@ -150,7 +159,7 @@ class Collector:
     ) -> EpisodeStats:
         """One episode from a fresh reset, ended by the env or by `budget` (in `unit`) running out."""
         obs, _ = self.env.reset(seed=int(self.rng.integers(2**31)))
-        stats = EpisodeStats()
+        stats = EpisodeStats(steps=[] if self.trace else None)
         t = 0
         agent_obs = self.agent_obs(obs, t)
         while True:
@@ -190,6 +199,19 @@ class Collector:
         stats.affordances.append(float(info["affordance"]))
         if self.prior_shaping:
             stats.shaping.append(shaping)
+        if stats.steps is not None:
+            target = info["target"]
+            stats.steps.append(
+                {
+                    "primitive": info["primitive"],
+                    "target": None if target is None else [float(v) for v in target],
+                    "low_level_steps": int(info["low_level_steps"]),
+                    "reward": reward,
+                    "affordance": float(info["affordance"]),
+                    "stage_rewards": {name: float(v) for name, v in info["stage_rewards"].items()},
+                    "stage_success": {name: bool(v) for name, v in info["stage_success"].items()},
+                }
+            )
 
 
 def summarize(episodes: list[EpisodeStats], primitive_names: list[str], prefix: str) -> dict[str, float]:

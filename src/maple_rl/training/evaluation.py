@@ -36,9 +36,13 @@ def evaluate_run(
     env_overrides: dict[str, Any] | None = None,
     seed: int = 0,
     device: str = "cpu",
+    trace: bool = False,
 ) -> dict[str, Any]:
-    """Deterministic episodes of a saved agent: success rate, mean return, each episode's primitives."""
-    collector, path, epoch = _evaluation_collector(run_dir, checkpoint, episodes, env_overrides, seed, device)
+    """Deterministic episodes of a saved agent: success rate, mean return, each episode's primitives
+    (and with `trace`, each primitive's target, reward, affordance and stage rewards)."""
+    collector, path, epoch = _evaluation_collector(
+        run_dir, checkpoint, episodes, env_overrides, seed, device, trace=trace
+    )
     results = collector.collect_episodes(episodes, deterministic=True)
     return {
         "run_dir": str(run_dir),
@@ -123,6 +127,7 @@ def _evaluation_collector(
     env_overrides: dict[str, Any] | None,
     seed: int,
     device: str,
+    trace: bool = False,
     **env_extra: Any,
 ) -> tuple[Collector, Path, int]:
     """A collector running the saved agent in the run's env (with overrides); the checkpoint and epoch."""
@@ -138,7 +143,7 @@ def _evaluation_collector(
         raise UserError(
             f"the env overrides change the observation size; the agent in {path} needs {agent.obs_dim}"
         )
-    return Collector(env, agent, np.random.default_rng(seed), prior, cfg.prior), path, epoch
+    return Collector(env, agent, np.random.default_rng(seed), prior, cfg.prior, trace), path, epoch
 
 
 def _load(
